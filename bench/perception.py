@@ -40,7 +40,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from tsm_kg.io.scannet import ScanNetSequence, ScanNetWriter  # noqa: E402
-from tsm_kg.perception.frame import scale_intrinsics  # noqa: E402
+from tsm_kg.model.frame import scale_intrinsics  # noqa: E402
 from tsm_kg.perception.abir import Abir  # noqa: E402
 from tsm_kg.perception.kge import FrontEndStats, Kge, keyframe_groups  # noqa: E402
 

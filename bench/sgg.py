@@ -41,7 +41,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from tsm_kg.perception.frame import Frame, intrinsics  # noqa: E402
+from tsm_kg.model.frame import Frame, intrinsics  # noqa: E402
 
 ROOM = (4.0, 4.0, 2.5)
 BOXES = [  # (label id, lo, hi) in metres

@@ -38,8 +38,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tsm_kg.io import annotation as annotation_io  # noqa: E402
 from tsm_kg.io.rosmap import write_map  # noqa: E402
-from tsm_kg.model import Annotation, DoorSpec, RoomSpec  # noqa: E402
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid  # noqa: E402
+from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid  # noqa: E402
 
 RES = 0.05
 WALL = 4  # cells: 0.2 m

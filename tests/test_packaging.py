@@ -41,4 +41,4 @@ def test_wheel_contains_data_folders(tmp_path):
         }
         assert expected, f"{kind}/ is empty in the checkout"
         assert expected <= shipped, sorted(expected - shipped)
-    assert "tsm_kg/model.py" in names
+    assert "tsm_kg/model/__init__.py" in names

@@ -47,7 +47,7 @@ import numpy as np
 
 from tsm_kg.errors import ConfigError
 from tsm_kg.io.scannet import ScanNetSequence
-from tsm_kg.model import FRAME_SEQUENCE, TSM, Room, TopoMap
+from tsm_kg.model import CoordinateFrame, TSM, Room, TopoMap
 
 __all__ = ["BuildResult", "build", "build_demo", "RoomJob", "LabelTable"]
 
@@ -229,7 +229,7 @@ def build(
             continue
         graph, rep = results[room_id]
         thumbnails.update(rep.pop(_THUMBNAILS, {}))
-        frame = rep.get("frame", FRAME_SEQUENCE)
+        frame = rep.get("frame", CoordinateFrame.SEQUENCE)
         rooms[room_id] = Room(room.id, room.label, room.position, graph, frame, room.label_confidence)
         entry = {k: rep[k] for k in REPORT_KEYS}
         entry["frame"] = frame

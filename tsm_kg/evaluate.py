@@ -73,7 +73,7 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.errors import FormatError, NoRouteError, TsmError, UnknownNodeError
-from tsm_kg.model import FRAME_SEQUENCE, TSM, category_of
+from tsm_kg.model import CoordinateFrame, TSM, category_of
 
 __all__ = ["evaluate", "evaluate_dir", "match_objects", "summary_lines", "read_truth"]
 
@@ -246,7 +246,7 @@ def _ids(tsm: TSM, rid: str) -> list[str]:
 
 def _compared(tsm: TSM, truth: Mapping[str, Any]) -> list[str]:
     rooms = truth["rooms"]
-    return [rid for rid, r in tsm.rooms.items() if r.frame != FRAME_SEQUENCE or "align" in rooms.get(rid, {})]
+    return [rid for rid, r in tsm.rooms.items() if r.frame != CoordinateFrame.SEQUENCE or "align" in rooms.get(rid, {})]
 
 
 def _objects(tsm: TSM, truth: Mapping[str, Any], room_map: Mapping[str, str], radius: float) -> tuple[dict[str, Any], dict[str, str]]:
@@ -259,7 +259,7 @@ def _objects(tsm: TSM, truth: Mapping[str, Any], room_map: Mapping[str, str], ra
     built = []
     for rid in sorted(compared):
         room = tsm.rooms[rid]
-        align = truth["rooms"].get(rid, {}).get("align") if room.frame == FRAME_SEQUENCE else None
+        align = truth["rooms"].get(rid, {}).get("align") if room.frame == CoordinateFrame.SEQUENCE else None
         for o in room.scene_graph.objects:
             built.append((o.id, o.label, _to_map(align, o.position) if align else tuple(o.position)))
     true = [(t["id"], t["label"], tuple(t["center"])) for t in true_objects if t.get("room") not in true_skipped]

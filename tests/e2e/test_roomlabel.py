@@ -11,7 +11,7 @@ import pytest
 from tsm_kg.io import tsmjson
 from tsm_kg.model import TSM, Door, Room, SceneGraph, SceneObject, TopoMap
 from tsm_kg.perception.roomlabel import is_placeholder, label_rooms, normalise, ringed_tables, room_evidence
-from tsm_kg.topology.grid import FREE, OCCUPIED, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, OccupancyGrid
 
 
 def obj(oid: str, label: str, x: float = 0.0, y: float = 0.0, sigma: float = 0.1) -> SceneObject:

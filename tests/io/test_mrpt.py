@@ -10,7 +10,7 @@ import pytest
 
 from tsm_kg.errors import MapError
 from tsm_kg.io.mrpt import convert_mrpt, load_mrpt_gridmap, parse_mrpt_gridmap
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN
 
 
 def blob(cells: list[int], size=(3, 2), limits=(0.0, 0.3, 1.0, 1.2), res=0.1, version=3, bits=8, name=b"COccupancyGridMap2D") -> bytes:

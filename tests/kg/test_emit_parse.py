@@ -236,11 +236,14 @@ def test_double_literals_are_in_the_store_canonical_form():
 
 
 def test_text_emission_escapes_every_free_text_field():
-    # quotes, backslashes, newlines, tabs and non-ASCII in labels, predicate names, the map name and file
+    # quotes, backslashes, newlines, tabs and non-ASCII in labels, the map name and file (predicate
+    # names are checked by the model: lower-case words only)
     odd = 'a "b"\\c\nd\te é'
+    with pytest.raises(FormatError, match="predicate"):
+        Relation("a", 'leans "on"\n', "b", 0.5)
     a = SceneObject("a", odd, (1e-7, -0.0, 1e20), labels=((odd, 0.5), ("cup", 0.25)))
     b = SceneObject("b", "table", (0.0, 0.0, 0.0))
-    sg = SceneGraph((a, b), (Relation("a", 'leans "on"\n', "b", 0.5),))
+    sg = SceneGraph((a, b), (Relation("a", "leans on", "b", 0.5),))
     tsm = TsmModel(TopoMap({"r": Room("r", odd + "_2", (0.5, 2.0), sg)}, {}), name=odd, map=odd)
     quads = emit.emit(tsm)
     assert Quad(iris.node_iri(odd, "a"), TSM.label, Literal(odd), iris.graph_iri(odd)) in quads

@@ -8,7 +8,7 @@ import pytest
 from tsm_kg.errors import ModelError
 from tsm_kg.perception.detectors import FrameDetections, get_detector, known_detectors
 from tsm_kg.perception.detectors.depthseg import propose_segments
-from tsm_kg.perception.frame import Frame, intrinsics
+from tsm_kg.model.frame import Frame, intrinsics
 
 # --------------------------------------------------------------------------- a tiny exact ray caster
 

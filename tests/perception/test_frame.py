@@ -1,21 +1,10 @@
-"""Geometry helpers of tsm_kg.perception.frame."""
+"""Geometry helpers of tsm_kg.perception.geometry."""
 
 import numpy as np
 import pytest
 
-from tsm_kg.perception.frame import (
-    Frame,
-    backproject,
-    cam_to_world,
-    color_to_depth_index,
-    depth_in_color,
-    intrinsics,
-    invert_pose,
-    project_points,
-    relative_pose,
-    scale_intrinsics,
-    transform_points,
-)
+from tsm_kg.model.frame import Frame, intrinsics, scale_intrinsics
+from tsm_kg.perception.geometry import backproject, cam_to_world, color_to_depth_index, depth_in_color, invert_pose, project_points, relative_pose, transform_points
 
 
 def _frame(color_hw, Kc, depth, Kd, pose=None):

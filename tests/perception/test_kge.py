@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tsm_kg.perception.abir import AbirParams
-from tsm_kg.perception.frame import Frame, intrinsics
+from tsm_kg.model.frame import Frame, intrinsics
 from tsm_kg.perception.kge import (
     FrameRole,
     FrontEndStats,

@@ -15,7 +15,7 @@ from tsm_kg.io.scannet import (
     read_labels_tsv,
     read_matrix4,
 )
-from tsm_kg.perception.frame import intrinsics
+from tsm_kg.model.frame import intrinsics
 
 KC = intrinsics(60.0, 60.0, 31.5, 23.5)  # colour 64x48
 KD = intrinsics(30.0, 30.0, 15.5, 11.5)  # depth 32x24

@@ -16,7 +16,7 @@ import pytest
 
 from tsm_kg.errors import ConfigError
 from tsm_kg.perception.detectors.base import Detection, FrameDetections, get_detector
-from tsm_kg.perception.frame import Frame, intrinsics
+from tsm_kg.model.frame import Frame, intrinsics
 from tsm_kg.perception.global_graph import (
     GlobalSceneGraph,
     WordVectorSimilarity,

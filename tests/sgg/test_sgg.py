@@ -296,7 +296,7 @@ def test_fnet_backend_and_room_graph(trained, synth, tmp_path):
     from types import SimpleNamespace
 
     from tsm_kg.perception.detectors.base import get_detector
-    from tsm_kg.perception.frame import Frame, intrinsics
+    from tsm_kg.model.frame import Frame, intrinsics
     from tsm_kg.perception.pipeline import PerceptionParams, build_room_graph
     from tsm_kg.sgg.data import load_image
 

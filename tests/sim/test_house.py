@@ -22,7 +22,7 @@ from tsm_kg.sim.house import (
 from tsm_kg.sim.layouts import demo_house, office_floor
 from tsm_kg.sim.truth import expected_edges, expected_routes, is_tree, next_to_relations, scene_graphs
 from tsm_kg.sim.write import write_house
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN
 
 TABLE_1 = {
     "room_1": "kitchen_1",

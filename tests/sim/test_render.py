@@ -9,7 +9,7 @@ from scipy.ndimage import binary_erosion
 
 from tsm_kg.errors import FormatError
 from tsm_kg.io.scannet import ScanNetSequence, read_labels_tsv
-from tsm_kg.perception.frame import backproject, depth_in_color, transform_points
+from tsm_kg.perception.geometry import backproject, depth_in_color, transform_points
 from tsm_kg.sim.house import Furniture, House, HouseRoom, Rect
 from tsm_kg.sim.layouts import demo_house
 from tsm_kg.sim.render import (

@@ -8,7 +8,7 @@ import pytest
 
 from tsm_kg.errors import AnnotationError
 from tsm_kg.io import annotation
-from tsm_kg.model import Annotation, DoorSpec, RoomSpec
+from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 
 GOOD = """\
 map: maps/map.yaml

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tsm_kg.topology.distances import grid_graph, path_lengths, sweep_lengths, traversable
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 S2 = math.sqrt(2.0)
 

@@ -10,9 +10,9 @@ import pytest
 from tsm_kg.errors import AnnotationError
 from tsm_kg.io import annotation as annotation_io
 from tsm_kg.io.rosmap import load_map
-from tsm_kg.model import Annotation, DoorSpec, RoomSpec
+from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 from tsm_kg.topology.doors import close_doors, infer_rooms, make_door, point_group, segment_cells
-from tsm_kg.topology.grid import FREE, OCCUPIED, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, OccupancyGrid
 
 DATA = Path(__file__).parents[1] / "data" / "topology"
 

@@ -10,7 +10,7 @@ from PIL import Image
 
 from tsm_kg.errors import MapError
 from tsm_kg.io.rosmap import classify, load_map, read_pgm, write_map
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 F, O, U = FREE, OCCUPIED, UNKNOWN
 

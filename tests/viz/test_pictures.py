@@ -11,7 +11,7 @@ import pytest
 from tsm_kg.io import tsmjson
 from tsm_kg.io.rosmap import write_map
 from tsm_kg.model import TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, TopoMap
-from tsm_kg.topology.grid import FREE, OCCUPIED, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, OccupancyGrid
 from tsm_kg.viz.scenegraph import draw_objects, layout
 from tsm_kg.viz.pictures import write_pictures
 

@@ -26,7 +26,7 @@ and names the key and the room or door.
 Examples
 --------
 >>> import tempfile, pathlib
->>> from tsm_kg.model import Annotation, RoomSpec, DoorSpec
+>>> from tsm_kg.model.annotation import Annotation, RoomSpec, DoorSpec
 >>> ann = Annotation("map.yaml", (RoomSpec("room_1", "kitchen_1", (1.5, 2.0)),
 ...                               RoomSpec("room_2", "hall_1", (4.0, 2.0))),
 ...                  (DoorSpec("door_1", (3.0, 1.2), (3.0, 2.0), ("room_1", "room_2")),), 0.4)
@@ -47,7 +47,8 @@ from typing import Any
 
 from tsm_kg.errors import AnnotationError, FormatError
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.model import ID_PATTERN, Annotation, DoorSpec, RoomSpec
+from tsm_kg.model import ID_PATTERN
+from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 
 DEFAULT_SPACING = 0.4
 _TOP_KEYS = ("map", "door_point_spacing", "rooms", "doors")

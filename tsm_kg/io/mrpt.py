@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.errors import MapError
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 CLASS_NAME = b"COccupancyGridMap2D"
 #: MRPT's log-odds scale of 8-bit cells: p_free = 1 / (1 + exp(-v / LOGODDS_SCALE)).

@@ -44,7 +44,7 @@ or partial image.
 Examples
 --------
 >>> import numpy as np, tempfile, pathlib
->>> from tsm_kg.topology.grid import OccupancyGrid, FREE, OCCUPIED, UNKNOWN
+>>> from tsm_kg.model.grid import OccupancyGrid, FREE, OCCUPIED, UNKNOWN
 >>> grid = OccupancyGrid(np.array([[FREE, OCCUPIED], [UNKNOWN, FREE]], dtype=np.int8), 0.05, (1.0, -2.0))
 >>> folder = pathlib.Path(tempfile.mkdtemp())
 >>> write_map(grid, folder / "map.yaml")
@@ -66,7 +66,7 @@ import numpy as np
 
 from tsm_kg.errors import MapError
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 #: The keys every map YAML must have (``mode`` is optional).
 REQUIRED_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")

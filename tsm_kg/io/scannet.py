@@ -6,7 +6,7 @@ A sequence folder holds, per frame ``<i>`` (an integer, any padding),
 and ``intrinsic/intrinsic_depth.txt`` and the optional ``label-filt/``,
 ``instance-filt/``, ``labels.tsv``, ``timestamps.txt`` and ``align.txt``.
 
-:class:`ScanNetSequence` streams :class:`~tsm_kg.perception.frame.Frame`
+:class:`ScanNetSequence` streams :class:`~tsm_kg.perception.geometry.Frame`
 objects one at a time, so memory stays flat however long the video. What
 the data set itself gets wrong is skipped and counted in
 :attr:`ScanNetSequence.stats`, never raised: frames whose pose holds
@@ -21,7 +21,7 @@ Images are decoded with OpenCV, imported on first use.
 Examples
 --------
 >>> import tempfile, numpy as np
->>> from tsm_kg.perception.frame import intrinsics
+>>> from tsm_kg.model.frame import intrinsics
 >>> tmp = tempfile.mkdtemp()
 >>> K = intrinsics(50.0, 50.0, 31.5, 23.5)
 >>> with ScanNetWriter(tmp, K, K) as w:
@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.errors import SequenceError
-from tsm_kg.perception.frame import Frame
+from tsm_kg.model.frame import Frame
 
 __all__ = [
     "SequenceStats",

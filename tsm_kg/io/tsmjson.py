@@ -29,18 +29,7 @@ from typing import Any
 
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.model import (
-    FRAME_MAP,
-    TSM,
-    Behavior,
-    Door,
-    Edge,
-    Relation,
-    Room,
-    SceneGraph,
-    SceneObject,
-    TopoMap,
-)
+from tsm_kg.model import CoordinateFrame, TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, TopoMap
 
 # --------------------------------------------------------------------------- writing
 
@@ -231,7 +220,7 @@ def _room(ctx: _Ctx, node_id: str, raw: dict[str, Any]) -> Room:
         label=_str(ctx.at("label"), ctx.get(raw, "label")),
         position=_vec(ctx.at("position"), ctx.get(raw, "position"), 2),
         scene_graph=_wrap(sg_ctx, SceneGraph, objects, relations),
-        frame=_str(ctx.at("frame"), ctx.get(raw, "frame", optional=True, default=FRAME_MAP)),
+        frame=_str(ctx.at("frame"), ctx.get(raw, "frame", optional=True, default=CoordinateFrame.MAP)),
         label_confidence=None if conf is None else _num(ctx.at("label_confidence"), conf),
     )
 

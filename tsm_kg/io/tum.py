@@ -36,7 +36,7 @@ import numpy as np
 
 from tsm_kg.errors import SequenceError
 from tsm_kg.io.scannet import SequenceStats, SequenceWarning, _read_bytes, decode_color, decode_depth
-from tsm_kg.perception.frame import Frame, intrinsics
+from tsm_kg.model.frame import Frame, intrinsics
 
 __all__ = ["TumSequence", "TUM_INTRINSICS", "TUM_DEPTH_SCALE", "associate", "quaternion_pose", "read_tum_list"]
 
@@ -130,7 +130,7 @@ def quaternion_pose(t: Sequence[float], q: Sequence[float]) -> np.ndarray:
 
 
 class TumSequence:
-    """A TUM RGB-D sequence folder, read as a stream of :class:`~tsm_kg.perception.frame.Frame`.
+    """A TUM RGB-D sequence folder, read as a stream of :class:`~tsm_kg.perception.geometry.Frame`.
 
     Parameters
     ----------

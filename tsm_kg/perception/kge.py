@@ -41,7 +41,7 @@ for a group to hold several anchors).
 Examples
 --------
 >>> import numpy as np
->>> from tsm_kg.perception.frame import Frame, intrinsics
+>>> from tsm_kg.model.frame import Frame, intrinsics
 >>> K = intrinsics(40.0, 40.0, 31.5, 23.5)
 >>> def frame(i, x):
 ...     T = np.eye(4); T[0, 3] = x
@@ -64,7 +64,8 @@ from enum import Enum
 import numpy as np
 
 from tsm_kg.perception.abir import Abir, AbirParams
-from tsm_kg.perception.frame import Frame, backproject_pixels, relative_pose, transform_points
+from tsm_kg.model.frame import Frame
+from tsm_kg.perception.geometry import backproject_pixels, relative_pose, transform_points
 
 __all__ = [
     "KgeParams",

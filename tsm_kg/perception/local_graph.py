@@ -36,7 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from tsm_kg.perception.detectors.base import FrameDetections
-from tsm_kg.perception.frame import Frame, backproject_pixels, color_to_depth_index, transform_points
+from tsm_kg.model.frame import Frame
+from tsm_kg.perception.geometry import backproject_pixels, color_to_depth_index, transform_points
 
 __all__ = ["LocalObject", "LocalGraph", "build_local_graph", "centre_cell", "hsv_histogram", "voxel_cells", "HIST_BINS",
            "VOXEL_SIZE"]

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.errors import ConfigError
-from tsm_kg.model import FRAME_MAP, FRAME_SEQUENCE, SceneGraph, check_id
+from tsm_kg.model import CoordinateFrame, SceneGraph, check_id
 from tsm_kg.perception.detectors.base import Detector, get_detector
 from tsm_kg.perception.global_graph import GlobalSceneGraph
 from tsm_kg.perception.local_graph import build_local_graph
@@ -368,7 +368,7 @@ def build_room_graph(
         "detections_rejected": dict(sorted(rejected.items())),
         "objects_before_merge": before_merge,
         "objects": len(objects),
-        "frame": FRAME_MAP if seq2out is not None else FRAME_SEQUENCE,
+        "frame": CoordinateFrame.MAP if seq2out is not None else CoordinateFrame.SEQUENCE,
         "groups": groups,
         "relations": len(relations),
         "relations_rejected": relations_rejected,

@@ -80,7 +80,7 @@ import numpy as np
 from tsm_kg.model import TSM, Room, SceneObject, TopoMap, category_of
 
 if TYPE_CHECKING:  # pragma: no cover
-    from tsm_kg.topology.grid import OccupancyGrid
+    from tsm_kg.model.grid import OccupancyGrid
 
 __all__ = ["CLUES", "NEUTRAL", "SYNONYMS", "Clue", "RoomEvidence", "is_placeholder", "label_rooms", "normalise", "ringed_tables",
            "room_evidence"]
@@ -212,7 +212,7 @@ class RoomEvidence:
 def _shape(grid: OccupancyGrid, topo: TopoMap) -> dict[str, tuple[float, float]]:
     """``room -> (length, width)`` in metres of each room's free region once the doors are closed."""
     from tsm_kg.errors import AnnotationError
-    from tsm_kg.model import Annotation, DoorSpec, RoomSpec
+    from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
     from tsm_kg.topology.doors import close_doors
 
     ann = Annotation("", tuple(RoomSpec(r.id, r.label or r.id, r.position) for r in topo.rooms.values()),

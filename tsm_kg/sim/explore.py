@@ -155,7 +155,7 @@ class _Planner:
         from scipy import ndimage
 
         from tsm_kg.sim.house import rasterise
-        from tsm_kg.topology.grid import FREE
+        from tsm_kg.model.grid import FREE
 
         grid = rasterise(house)
         self.grid = grid

@@ -39,7 +39,7 @@ import numpy as np
 
 from tsm_kg.errors import FormatError
 from tsm_kg.model import Point2, Point3, check_id
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 
 @dataclass(frozen=True, slots=True)

@@ -18,7 +18,7 @@ import os
 from pathlib import Path
 
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.model import Annotation, DoorSpec, RoomSpec
+from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 from tsm_kg.sim.house import House, rasterise
 from tsm_kg.sim.truth import truth_dict
 

@@ -48,7 +48,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from tsm_kg.topology.grid import FREE, OCCUPIED, OccupancyGrid  # noqa: F401 (OCCUPIED: doctest)
+from tsm_kg.model.grid import FREE, OCCUPIED, OccupancyGrid  # noqa: F401 (OCCUPIED: doctest)
 
 SQRT2 = math.sqrt(2.0)
 

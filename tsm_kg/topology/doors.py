@@ -48,8 +48,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from tsm_kg.errors import AnnotationError
-from tsm_kg.model import Annotation, Door, DoorSpec, Point2
-from tsm_kg.topology.grid import FREE, OCCUPIED, OccupancyGrid
+from tsm_kg.model import Door, Point2
+from tsm_kg.model.annotation import Annotation, DoorSpec
+from tsm_kg.model.grid import FREE, OCCUPIED, OccupancyGrid
 
 _REL_TOL = 1e-9
 

@@ -33,7 +33,7 @@ from tsm_kg.errors import NoRouteError
 from tsm_kg.model import Behavior, Door, Edge, Room
 from tsm_kg.topology.distances import path_lengths
 from tsm_kg.topology.doors import Regions
-from tsm_kg.topology.grid import OccupancyGrid
+from tsm_kg.model.grid import OccupancyGrid
 
 
 def room_edges(room: Room, doors: Sequence[Door], table: np.ndarray) -> list[Edge]:

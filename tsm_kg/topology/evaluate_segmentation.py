@@ -37,7 +37,8 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.errors import MapError
-from tsm_kg.model import Annotation, Point2
+from tsm_kg.model import Point2
+from tsm_kg.model.annotation import Annotation
 
 
 @dataclass(frozen=True)

@@ -50,7 +50,7 @@ gives measured figures.
 Examples
 --------
 >>> import numpy as np
->>> from tsm_kg.topology.grid import OccupancyGrid
+>>> from tsm_kg.model.grid import OccupancyGrid
 >>> state = np.ones((40, 81), dtype=np.int8)          # walls all round
 >>> state[1:-1, 1:40] = 0; state[1:-1, 41:80] = 0     # two 1.9 x 1.9 m rooms ...
 >>> state[15:25, 40] = 0                              # ... and a 0.5 m opening
@@ -70,8 +70,8 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.errors import MapError
-from tsm_kg.model import Annotation, DoorSpec, RoomSpec
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 
 from tsm_kg.io.atomic import atomic_write
 from tsm_kg.model import TSM, Behavior
-from tsm_kg.topology.grid import FREE, OCCUPIED, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, OccupancyGrid
 
 #: Edge colours by behaviour.
 COLORS = {Behavior.LR: "tab:red", Behavior.ER: "tab:green", Behavior.CR: "tab:purple"}

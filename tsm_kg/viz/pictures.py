@@ -17,7 +17,7 @@ import numpy as np
 
 from tsm_kg.io.atomic import atomic_write
 from tsm_kg.model import TSM, check_id
-from tsm_kg.topology.grid import OccupancyGrid
+from tsm_kg.model.grid import OccupancyGrid
 
 __all__ = ["write_pictures", "write_thumbnails"]
 

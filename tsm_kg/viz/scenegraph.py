@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.model import FRAME_MAP, TSM, Room, SceneGraph
+from tsm_kg.model import CoordinateFrame, TSM, Room, SceneGraph
 
 #: Arrow colours by predicate; others take the colours of :data:`_SPARE` in order of appearance.
 PREDICATE_COLORS: Mapping[str, str] = {
@@ -158,7 +158,7 @@ def draw_objects(ax: Any, tsm: TSM, *, font: int = 5) -> int:
     """
     n = 0
     for k, room in enumerate(tsm.rooms.values()):
-        if room.frame != FRAME_MAP or not room.scene_graph.objects:
+        if room.frame != CoordinateFrame.MAP or not room.scene_graph.objects:
             continue
         color = ROOM_COLORS[k % len(ROOM_COLORS)]
         objs = sorted(room.scene_graph.objects, key=lambda o: o.position[2])

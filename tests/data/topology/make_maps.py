@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.io.rosmap import write_map
-from tsm_kg.topology.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 HERE = Path(__file__).parent
 

@@ -1,6 +1,6 @@
 """The detector interface: a frame in; boxes, optional masks, top-k labels and relations out.
 
-Every backend turns one :class:`~tsm_kg.perception.frame.Frame` into one
+Every backend turns one :class:`~tsm_kg.perception.geometry.Frame` into one
 :class:`FrameDetections`. Backends are looked up by name, like rdflib's
 plugins: :func:`get_detector` imports a backend's module only when that
 backend is asked for, so choosing ``scannet-labels`` never imports torch.
@@ -39,7 +39,7 @@ import numpy as np
 from tsm_kg.errors import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
-    from tsm_kg.perception.frame import Frame
+    from tsm_kg.model.frame import Frame
 
 __all__ = ["Detection", "FrameDetections", "Detector", "register", "get_detector", "known_detectors"]
 

@@ -38,7 +38,7 @@ Examples
 Two boxes on a floor, seen from above (no model needed for proposals):
 
 >>> import numpy as np
->>> from tsm_kg.perception.frame import intrinsics
+>>> from tsm_kg.model.frame import intrinsics
 >>> K = intrinsics(50.0, 50.0, 31.5, 23.5)
 >>> depth = np.full((48, 64), 3.0, np.float32)           # the floor, 3 m below the camera
 >>> depth[10:20, 8:24] = 2.5; depth[28:40, 40:56] = 2.0  # two box tops
@@ -575,7 +575,7 @@ class DepthSegClassifier:
 
     def segments(self, frame: Any) -> tuple[list[Segment], np.ndarray]:
         """The proposals of ``frame`` and each one's mask index image at colour resolution (-1 none)."""
-        from tsm_kg.perception.frame import color_to_depth_index
+        from tsm_kg.perception.geometry import color_to_depth_index
 
         depth = frame.depth
         W, H = int(frame.color.shape[1]), int(frame.color.shape[0])
