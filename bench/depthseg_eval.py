@@ -46,9 +46,10 @@ def class_agnostic(out: Path, truth_path: Path) -> dict:
     import copy
     from dataclasses import replace
 
-    from tsm_kg.evaluate import evaluate, read_truth
+    from tsm_kg.evaluate import evaluate
+    from tsm_kg.io.truth import read_truth
     from tsm_kg.model import SceneGraph
-    from tsm_kg.topology.build import read_tsm
+    from tsm_kg.io.tsmfile import read_tsm
 
     tsm = read_tsm(out)
     rooms = {rid: replace(r, scene_graph=SceneGraph(tuple(replace(o, label="object") for o in r.scene_graph.objects)))

@@ -228,7 +228,7 @@ def process_cpu(pid: int) -> float:
 
 def simple_select_paths(tsm: TSM, count: int = 200, seed: int = 1, route: str = "/sparql") -> list[str]:
     """GET paths of simple SELECTs: 20 labelled objects of a random room."""
-    from tsm_kg.kg import iris
+    from tsm_kg.io.rdf import iris
 
     rng = random.Random(seed)
     rooms = list(tsm.rooms)
@@ -295,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     import pyoxigraph as ox
 
     from tsm_kg.kg import reason
-    from tsm_kg.kg.emit import emit
+    from tsm_kg.io.rdf.emit import emit
     from tsm_kg.kg.server import make_server
     from tsm_kg.kg.store import TsmStore, query_names
 

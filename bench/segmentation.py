@@ -19,7 +19,8 @@ from pathlib import Path
 from tsm_kg.sim.house import rasterise, room_labels
 from tsm_kg.sim.layouts import LAYOUTS
 from tsm_kg.sim.truth import true_doors
-from tsm_kg.topology.evaluate_segmentation import DoorRecord, evaluate_segmentation
+from tsm_kg.io.truth import DoorRecord
+from tsm_kg.topology.evaluate_segmentation import evaluate_segmentation
 from tsm_kg.topology.segment import segment, segment_sealed
 
 REAL_MAPS = {

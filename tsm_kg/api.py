@@ -31,19 +31,14 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from tsm_kg.errors import FormatError, UnknownNodeError
+from tsm_kg.errors import UnknownNodeError
 from tsm_kg.model import TSM, Room, Route, SceneObject
 
 if TYPE_CHECKING:  # pragma: no cover
     from tsm_kg.kg.store import TsmStore
 
-#: Files a build folder may hold, in order of preference (tsm.json loads fastest).
-BUILD_FILES = ("tsm.json", "tsm.ttl")
-_RDF_SUFFIXES = (".ttl", ".nt", ".jsonld", ".json-ld", ".trig", ".nq")
-
-
 def load(path: str | os.PathLike[str]) -> KnowledgeMap:
-    """Open a TSM: a build folder (``tsm.json`` or ``tsm.ttl`` inside), a ``tsm.json`` or an RDF file.
+    """Open a TSM: a build folder, a ``tsm.json`` or an RDF file (:func:`tsm_kg.io.tsmfile.read_tsm`).
 
     Raises
     ------
@@ -51,24 +46,9 @@ def load(path: str | os.PathLike[str]) -> KnowledgeMap:
         The path does not exist, is not a TSM file, or the file is invalid;
         the message names the path.
     """
-    p = Path(path)
-    if p.is_dir():
-        for name in BUILD_FILES:
-            if (p / name).is_file():
-                return load(p / name)
-        raise FormatError(f"{p}: folder holds neither {' nor '.join(BUILD_FILES)}")
-    if not p.exists():
-        raise FormatError(f"{p}: no such file or folder")
-    suffix = p.suffix.lower()
-    if suffix == ".json":
-        from tsm_kg.io import tsmjson
+    from tsm_kg.io.tsmfile import read_tsm, tsm_file
 
-        return KnowledgeMap(tsmjson.read(p), source=p)
-    if suffix in _RDF_SUFFIXES:
-        from tsm_kg.kg import parse
-
-        return KnowledgeMap(parse.read(p), source=p)
-    raise FormatError(f"{p}: not a TSM file (expected a build folder, tsm.json or one of {', '.join(_RDF_SUFFIXES)})")
+    return KnowledgeMap(read_tsm(path), source=tsm_file(path))
 
 
 class KnowledgeMap:
@@ -146,7 +126,7 @@ class KnowledgeMap:
         return [{k: self._value(v) for k, v in row.items()} for row in self.store.select(query_or_name, **bindings)]
 
     def _value(self, term: Any) -> Any:
-        from tsm_kg.kg.iris import map_prefix
+        from tsm_kg.io.rdf.iris import map_prefix
         from tsm_kg.kg.store import python_value
 
         value = python_value(term)
@@ -160,7 +140,7 @@ class KnowledgeMap:
         return value
 
     def _ids(self, rows: list[dict[str, Any]], column: str) -> list[str]:
-        from tsm_kg.kg.iris import id_of
+        from tsm_kg.io.rdf.iris import id_of
 
         return list(dict.fromkeys(id_of(row[column], self.tsm.name) for row in rows))
 

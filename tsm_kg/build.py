@@ -49,7 +49,7 @@ from tsm_kg.errors import ConfigError
 from tsm_kg.io.scannet import ScanNetSequence
 from tsm_kg.model import CoordinateFrame, TSM, Room, TopoMap
 
-__all__ = ["BuildResult", "build", "build_demo", "RoomJob", "LabelTable"]
+__all__ = ["BuildResult", "build", "RoomJob", "LabelTable"]
 
 #: The per-room counters FORMATS.md 6 requires, in report order.
 REPORT_KEYS = ("frames", "no_pose", "blurry", "keyframes", "anchor_frames", "garbage_frames", "detections_kept",
@@ -250,31 +250,6 @@ def build(
         report["split"] = split_info
     files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails)
     return BuildResult(out, tsm, report, files, notes)
-
-
-def build_demo(
-    out_dir: str | os.PathLike[str],
-    *,
-    mode: str = "exploration",
-    cache: str | os.PathLike[str] | None = None,
-    jobs: int | None = None,
-    quiet: bool = False,
-    **options: Any,
-) -> BuildResult:
-    """Build the demo house from its generated inputs (cached): what ``make demo`` builds.
-
-    ``mode`` is ``"exploration"`` (one video split by its log), ``"rooms"``
-    (one sequence per room) or ``"auto"`` (the exploration video on a
-    topology segmented from the map with no annotation, rooms labelled from
-    their objects); the inputs and configs come from
-    :func:`tsm_kg.sim.explore.write_demo_configs`. Other keywords go to :func:`build`.
-    """
-    from tsm_kg.sim.explore import write_demo_configs
-
-    configs = write_demo_configs(cache, progress=not quiet, auto=mode == "auto")
-    if mode not in configs:
-        raise ConfigError(f"demo build mode must be one of {', '.join(sorted(configs))}, not {mode!r}")
-    return build(configs[mode], out_dir, jobs=jobs, quiet=quiet, **options)
 
 
 # --------------------------------------------------------------------------- stages
@@ -512,7 +487,7 @@ def _write(tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path
            grid: Any = None, thumbnails: dict[str, Any] | None = None) -> dict[str, Path]:
     from tsm_kg.io import tsmjson
     from tsm_kg.io.atomic import atomic_dir
-    from tsm_kg.kg.emit import serialize
+    from tsm_kg.io.rdf.emit import serialize
     from tsm_kg.viz.html import write_html
     from tsm_kg.viz.pictures import write_pictures, write_thumbnails
 

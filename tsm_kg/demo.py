@@ -5,7 +5,7 @@ Steps, each printed as it finishes:
 1. generate the demo house's inputs (cached): ROS map, topology annotation
    with doors' rooms left to inference, ground truth, one rendered sequence
    per room and one exploration video with its log (:mod:`tsm_kg.sim`);
-2. build its TSM with :func:`tsm_kg.build.build_demo`: the topological map
+2. build its TSM with :func:`build_demo`: the topological map
    from the map and annotation, the exploration video split by room at the
    doors, the perception pipeline (ABIR, KGE, ``scannet-labels`` detections,
    SDR, local and global scene graphs) per room; ``tsm.json``, ``tsm.ttl``,
@@ -22,8 +22,12 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from tsm_kg.model import TSM
+
+if TYPE_CHECKING:  # pragma: no cover
+    from tsm_kg.build import BuildResult
 
 #: Routes the demo prints: the paper's example first.
 DEMO_ROUTES = (("room_3", "room_8"), ("room_1", "room_6"), ("room_5", "room_2"))
@@ -93,17 +97,43 @@ class DemoResult:
         return "\n".join(lines)
 
 
+def build_demo(
+    out_dir: str | os.PathLike[str],
+    *,
+    mode: str = "exploration",
+    cache: str | os.PathLike[str] | None = None,
+    jobs: int | None = None,
+    quiet: bool = False,
+    **options: Any,
+) -> "BuildResult":
+    """Build the demo house from its generated inputs (cached): what ``make demo`` builds.
+
+    ``mode`` is ``"exploration"`` (one video split by its log), ``"rooms"``
+    (one sequence per room) or ``"auto"`` (the exploration video on a
+    topology segmented from the map with no annotation, rooms labelled from
+    their objects); the inputs and configs come from
+    :func:`tsm_kg.sim.explore.write_demo_configs`. Other keywords go to :func:`tsm_kg.build.build`.
+    """
+    from tsm_kg.build import build
+    from tsm_kg.errors import ConfigError
+    from tsm_kg.sim.explore import write_demo_configs
+
+    configs = write_demo_configs(cache, progress=not quiet, auto=mode == "auto")
+    if mode not in configs:
+        raise ConfigError(f"demo build mode must be one of {', '.join(sorted(configs))}, not {mode!r}")
+    return build(configs[mode], out_dir, jobs=jobs, quiet=quiet, **options)
+
+
 def run_demo(out_dir: str | os.PathLike[str] = "demo-out", *, cache: str | os.PathLike[str] | None = None,
              progress: bool = True, mode: str = "exploration", jobs: int | None = None) -> DemoResult:
     """Build, evaluate and question the demo house; the build folder is ``out_dir``.
 
-    ``mode`` is that of :func:`tsm_kg.build.build_demo`: ``"exploration"``
+    ``mode`` is that of :func:`build_demo`: ``"exploration"``
     (one video split by its log), ``"rooms"`` (one sequence per room) or
     ``"auto"`` (no annotation at all: automatic topology, rooms labelled
     from their objects).
     """
     from tsm_kg.api import KnowledgeMap
-    from tsm_kg.build import build_demo
     from tsm_kg.evaluate import evaluate_dir, summary_lines
     from tsm_kg.sim import demo as sim_demo
     from tsm_kg.sim.write import FILES

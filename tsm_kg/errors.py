@@ -53,3 +53,19 @@ class QueryError(TsmError):
 
 class ModelError(TsmError):
     """A learned model (weights, vocabulary) cannot be loaded."""
+
+
+class VGFormatError(FormatError):
+    """A Visual Genome file is missing or does not follow the public format."""
+
+
+class QueryTimeout(QueryError):
+    """A query ran past the server's time limit and was stopped."""
+
+
+class ServerError(TsmError):
+    """The endpoint cannot start: a bad setting, or an address that is in use or unknown."""
+
+
+class PushError(TsmError):
+    """A Graph Store request failed: names the URL and the HTTP status (or the network error)."""

@@ -73,27 +73,15 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.errors import FormatError, NoRouteError, TsmError, UnknownNodeError
-from tsm_kg.model import CoordinateFrame, TSM, category_of
+from tsm_kg.io.truth import read_truth
+from tsm_kg.model import TSM, CoordinateFrame, category_of
+from tsm_kg.topology.matching import match_points
 
-__all__ = ["evaluate", "evaluate_dir", "match_objects", "summary_lines", "read_truth"]
+__all__ = ["evaluate", "evaluate_dir", "match_objects", "summary_lines"]
 
 
 def _ratio(n: float, d: float) -> float | None:
     return round(n / d, 6) if d else None
-
-
-def read_truth(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a truth JSON file (docs/evaluate.md); raise :class:`FormatError` naming the file if unusable."""
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FormatError(f"{p}: no such truth file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(f"{p}: not a JSON truth file: {exc}") from None
-    if not isinstance(data, dict) or not isinstance(data.get("rooms"), dict):
-        raise FormatError(f"{p}: a truth file is a JSON object with a 'rooms' object (docs/evaluate.md)")
-    return data
 
 
 # --------------------------------------------------------------------------- node matching
@@ -117,19 +105,11 @@ def _room_map(tsm: TSM, truth: Mapping[str, Any]) -> dict[str, str]:
 
 
 def _door_map(tsm: TSM, truth: Mapping[str, Any], tolerance: float) -> dict[str, str]:
-    """Built door -> true door, one to one, greedy by distance within ``tolerance``."""
+    """Built door -> true door, one to one by least total distance within ``tolerance`` (as the segmentation scorer)."""
     doors = truth.get("doors", {})
-    pairs = sorted(
-        (math.dist(d.position, td["position"]), did, tid)
-        for did, d in tsm.doors.items() for tid, td in doors.items()
-    )
-    out: dict[str, str] = {}
-    taken: set[str] = set()
-    for dist, did, tid in pairs:
-        if dist <= tolerance and did not in out and tid not in taken:
-            out[did] = tid
-            taken.add(tid)
-    return out
+    built, true = list(tsm.doors), list(doors)
+    pairs = match_points([tsm.doors[d].position for d in built], [doors[t]["position"] for t in true], tolerance)
+    return {built[i]: true[j] for i, j, _ in pairs}
 
 
 # --------------------------------------------------------------------------- objects
@@ -416,7 +396,7 @@ def evaluate_dir(
     ``exploration_truth.json``) replaces the truth's own; ``kwargs`` go to
     :func:`evaluate`.
     """
-    from tsm_kg.topology.build import read_tsm, tsm_file
+    from tsm_kg.io.tsmfile import read_tsm, tsm_file
 
     tsm = read_tsm(out)
     report_path = tsm_file(out).parent / "report.json"

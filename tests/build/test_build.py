@@ -155,7 +155,7 @@ def test_build_failing_while_writing_keeps_the_old_out(small_inputs, tmp_path, k
         raise OSError("disk full")
 
     # tsm.json is already in the new folder when the Turtle fails: none of it may reach OUT
-    monkeypatch.setattr("tsm_kg.kg.emit.serialize", broken_serialize)
+    monkeypatch.setattr("tsm_kg.io.rdf.emit.serialize", broken_serialize)
     with pytest.raises(OSError, match="disk full"):
         build(small_inputs / "rooms.yaml", out, jobs=1, quiet=True, word_similarity=kit.words)
     assert _tree(out) == before

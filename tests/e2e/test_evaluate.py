@@ -156,7 +156,7 @@ def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(FormatError, match="a 'rooms' object"):
         evaluate_dir(out, bad)
     bad.write_text(json.dumps({"rooms": {"r1": {"label": "kitchen_1"}}}))
-    with pytest.raises(FormatError, match="lacks or mistypes a field.*position"):
+    with pytest.raises(FormatError, match="rooms.r1: needs a 'position'"):
         evaluate_dir(out, bad)
     (out / "report.json").write_text("{")
     with pytest.raises(FormatError, match="report.json: not a JSON report"):

@@ -134,7 +134,7 @@ def test_helpers() -> None:
 
 
 def test_confidence_round_trips_through_json_and_rdf() -> None:
-    from tsm_kg.kg import emit, parse
+    from tsm_kg.io.rdf import emit, parse
 
     t = label_rooms(tsm_of(room("room_1", "room_1", obj("toilet_1", "toilet"))), similar=no_model)
     assert tsmjson.loads(tsmjson.dumps(t)).rooms["room_1"].label_confidence == 0.8

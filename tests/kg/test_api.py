@@ -11,7 +11,7 @@ import tsm_kg
 from tsm_kg.api import KnowledgeMap, load
 from tsm_kg.errors import FormatError, UnknownNodeError
 from tsm_kg.io import tsmjson
-from tsm_kg.kg.emit import serialize
+from tsm_kg.io.rdf.emit import serialize
 
 
 @pytest.fixture

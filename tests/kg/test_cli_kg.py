@@ -15,7 +15,7 @@ import pytest
 from tsm_kg.cli import kg as kg_cli
 from tsm_kg.cli import run
 from tsm_kg.io import tsmjson
-from tsm_kg.kg import parse
+from tsm_kg.io.rdf import parse
 from tsm_kg.model import TSM, Room, SceneGraph, SceneObject, TopoMap
 
 OXIGRAPH = Path(sys.executable).with_name("oxigraph")

@@ -1,11 +1,11 @@
-"""The embedded demo map (tsm_kg/sim/data/demo_tsm.json) through RDF and the store."""
+"""The embedded demo map (tsm_kg/data/demo_tsm.json) through RDF and the store."""
 
 from __future__ import annotations
 
 import pytest
 
 from tsm_kg.api import load
-from tsm_kg.kg import emit, parse
+from tsm_kg.io.rdf import emit, parse
 from tsm_kg.sim.demo import embedded_demo_path
 
 

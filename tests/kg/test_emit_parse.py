@@ -11,8 +11,8 @@ import pytest
 from pyoxigraph import Literal, NamedNode, Quad, RdfFormat, Triple, parse as ox_parse
 
 from tsm_kg.errors import FormatError
-from tsm_kg.kg import emit, iris, parse
-from tsm_kg.kg.vocab import RDF_TYPE, TSM, XSD_DOUBLE
+from tsm_kg.io.rdf import emit, iris, parse
+from tsm_kg.io.rdf.vocab import RDF_TYPE, TSM, XSD_DOUBLE
 from tsm_kg.model import TSM as TsmModel
 from tsm_kg.model import Relation, Room, SceneGraph, SceneObject, TopoMap
 
@@ -32,7 +32,9 @@ def test_round_trip_every_format(flat, fmt):
 
 @pytest.mark.parametrize("fmt", ["trig", "jsonld", "nq"])
 def test_round_trip_with_inferred_graph_present(flat, fmt):
-    data = emit.serialize(flat, fmt, inferred=True)
+    from tsm_kg.kg.export import render
+
+    data, _ = render([flat], fmt, inferred=True)
     assert b"/inferred" in data
     assert parse.loads(data, fmt) == flat
 
@@ -102,7 +104,7 @@ def test_iris_are_stable_across_processes(flat):
     """A fresh interpreter emits byte-identical N-Triples (no blank nodes, no hash order)."""
     code = (
         "import sys; sys.path.insert(0, %r); from conftest import make_flat; "
-        "from tsm_kg.kg.emit import serialize; sys.stdout.buffer.write(serialize(make_flat(), 'nt'))"
+        "from tsm_kg.io.rdf.emit import serialize; sys.stdout.buffer.write(serialize(make_flat(), 'nt'))"
     ) % str(Path(__file__).parent)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, check=True, env={"PYTHONHASHSEED": "7"}).stdout
     assert out == emit.serialize(flat, "nt")

@@ -117,12 +117,13 @@ def test_explicit_graph_iri_and_full_gsp_endpoint_url(store):
     assert int(rows[0]["n"]) == pushed[0].triples
 
 
-def test_push_from_a_path(store, tmp_path):
+def test_push_of_a_map_read_from_a_file(store, tmp_path):
     from tsm_kg.io import tsmjson
+    from tsm_kg.io.tsmfile import read_tsm
 
     path = tmp_path / "tsm.json"
     tsmjson.write(HOUSE_A, path)
-    pushed = push(path, store)
+    pushed = push(read_tsm(path), store)
     assert pushed[0].graph == GRAPH + "house_a" and pushed[0].triples == push(HOUSE_A, store)[0].triples > 0
 
 

@@ -8,8 +8,9 @@ import pytest
 from pyoxigraph import Literal, NamedNode, Triple
 
 from tsm_kg.errors import QueryError, TsmError
+from tsm_kg.kg import hermit as hermit_mod
 from tsm_kg.kg import reason
-from tsm_kg.kg.vocab import NS, RDF_TYPE, TSM
+from tsm_kg.io.rdf.vocab import NS, RDF_TYPE, TSM
 
 D = "https://w3id.org/tsm-kg/data/fx/"
 
@@ -148,7 +149,7 @@ COMPARED = ("locatedIn", "contains", "nextTo", "near", "adjacentTo", "above", "b
 
 
 def need_java():
-    if reason.java_available():
+    if hermit_mod.java_available():
         return
     if os.environ.get("CI") == "true":
         pytest.fail("Java is required for the HermiT tests under CI")
@@ -158,7 +159,7 @@ def need_java():
 @pytest.fixture(scope="module")
 def hermit():
     need_java()
-    return reason.check(fixture_triples(), properties=COMPARED)
+    return hermit_mod.check(fixture_triples(), properties=COMPARED)
 
 
 def test_hermit_ontology_classifies_as_intended(hermit):
@@ -198,15 +199,15 @@ def test_each_rule_inference_matches_hermit(hermit, prop):
 def test_hermit_reports_inconsistency():
     need_java()
     clash = [Triple(n("kitchen"), RDF_TYPE, TSM.Door)]  # Room and Door are disjoint
-    report = reason.check(fixture_triples(), extra=clash)
+    report = hermit_mod.check(fixture_triples(), extra=clash)
     assert report.consistent is False
     assert report.message
 
 
 def test_check_needs_java(monkeypatch):
-    monkeypatch.setattr(reason, "java_available", lambda: False)
+    monkeypatch.setattr(hermit_mod, "java_available", lambda: False)
     with pytest.raises(TsmError, match=r"HermiT needs Java"):
-        reason.check(fixture_triples())
+        hermit_mod.check(fixture_triples())
 
 
 # --------------------------------------------------------------------------- the fixpoint's bookkeeping

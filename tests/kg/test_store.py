@@ -7,7 +7,7 @@ from pyoxigraph import Literal, NamedNode, Store
 
 from tsm_kg.errors import QueryError, UnknownNodeError
 from tsm_kg.kg.store import TsmStore, inject_values, is_ask, named_query, python_value, query_names
-from tsm_kg.kg.vocab import NS, TSM
+from tsm_kg.io.rdf.vocab import NS, TSM
 from tsm_kg.model import TSM as TsmModel
 from tsm_kg.resources import data_dir
 
@@ -237,8 +237,8 @@ def test_many_maps_in_one_store(flat):
 
 
 def test_asserted_graph_stays_clean(flat, flat_store):
-    from tsm_kg.kg import iris
-    from tsm_kg.kg.emit import emit
+    from tsm_kg.io.rdf import iris
+    from tsm_kg.io.rdf.emit import emit
 
     asserted = set(flat_store.store.quads_for_pattern(None, None, None, iris.graph_iri("flat_7")))
     fresh = Store()

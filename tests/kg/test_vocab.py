@@ -8,8 +8,8 @@ import sys
 import pytest
 from pyoxigraph import NamedNode, Store, parse
 
-from tsm_kg.kg import vocab
-from tsm_kg.kg.vocab import NS, TSM
+from tsm_kg.io.rdf import vocab
+from tsm_kg.io.rdf.vocab import NS, TSM
 from tsm_kg.resources import data_file
 
 OWL = "http://www.w3.org/2002/07/owl#"
@@ -97,6 +97,6 @@ def test_relation_properties_are_the_subproperties_of_related_to(onto):
 
 
 def test_import_does_not_load_rdflib():
-    code = "import sys, tsm_kg.kg.vocab, tsm_kg.kg.emit, tsm_kg.kg.store, tsm_kg.kg.parse; print('rdflib' in sys.modules)"
+    code = "import sys, tsm_kg.io.rdf.vocab, tsm_kg.io.rdf.emit, tsm_kg.kg.store, tsm_kg.io.rdf.parse; print('rdflib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"

@@ -167,7 +167,7 @@ def test_history_path_follows_xdg(monkeypatch, tmp_path):
 
 def test_turtle_map_and_build_folder(tmp_path, tsm, capsys):
     """--tsm also takes a tsm.ttl, and a build folder holding one."""
-    from tsm_kg.kg.emit import serialize
+    from tsm_kg.io.rdf.emit import serialize
 
     folder = tmp_path / "build"
     folder.mkdir()

@@ -38,7 +38,7 @@ def test_small_house(tsm):
 def test_demo_house():
     from tsm_kg.io import tsmjson
 
-    demo = tsmjson.read(ROOT / "tsm_kg" / "sim" / "data" / "demo_tsm.json")
+    demo = tsmjson.read(ROOT / "tsm_kg" / "data" / "demo_tsm.json")
     assert same_routes(demo.topo) == 15 * 15
     assert RouteIndex(demo.topo).route("room_3", "room_8").nodes == ("room_3", "door_3", "door_5", "door_7", "room_8")
 

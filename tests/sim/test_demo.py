@@ -70,7 +70,7 @@ def test_demo_tsm_carries_the_furniture(folder):
 
 
 def test_embedded_copy_equals_the_generator(folder):
-    stale = "tsm_kg/sim/data/demo_tsm.json is stale: run python -m tsm_kg.sim.demo --write-embedded"
+    stale = "tsm_kg/data/demo_tsm.json is stale: run python -m tsm_kg.sim.demo --write-embedded"
     committed = tsmjson.to_dict(demo.load_embedded_demo())
     built = tsmjson.to_dict(demo.demo_tsm(folder.parent))
     # Edge lengths come from floating-point grid searches: equal to 1e-9 m,

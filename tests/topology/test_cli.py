@@ -63,7 +63,7 @@ def test_route_errors_are_one_line(hub: Path, capsys: pytest.CaptureFixture[str]
     assert main(["route", str(hub / "nothing"), "room_a", "room_b"]) == 2
     assert "nothing: no such file or folder" in capsys.readouterr().err
     assert main(["route", str(hub), "room_a", "room_b"]) == 2
-    assert "folder holds no tsm.json" in capsys.readouterr().err
+    assert "folder holds neither tsm.json nor tsm.ttl" in capsys.readouterr().err
 
 
 def test_plot_writes_a_png(hub: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -122,3 +122,16 @@ def test_real_executable_error_exit_one_line_no_traceback_no_file(tmp_path: Path
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     assert lines[0].startswith("tsm-kg: error: ") and "room room_3 (bedroom_1) position [2.05, 0.95] is on an occupied cell" in lines[0]
     assert not out.exists() and list(tmp_path.iterdir()) == [tmp_path / "t.yaml"]
+
+
+def test_route_reads_a_turtle_map_like_ask(tmp_path, capsys):
+    # one reader for every command: tsm-kg route takes tsm.ttl as tsm-ask does
+    from tsm_kg.io.rdf.emit import serialize
+    from tsm_kg.io.tsmfile import read_tsm
+    from tsm_kg.topology.build import build_topomap
+
+    tsm = build_topomap(DATA / "row_topology.yaml")
+    (tmp_path / "tsm.ttl").write_bytes(serialize(tsm, "ttl"))
+    assert read_tsm(tmp_path / "tsm.ttl") == tsm
+    assert main(["route", str(tmp_path / "tsm.ttl"), "room_1", "room_3"]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == "room_1 -> door_1 -> door_2 -> room_3"

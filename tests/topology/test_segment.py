@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from tsm_kg.errors import MapError
-from tsm_kg.topology.evaluate_segmentation import DoorRecord, doors_of_annotation, evaluate_segmentation
+from tsm_kg.io.truth import DoorRecord
+from tsm_kg.topology.evaluate_segmentation import doors_of_annotation, evaluate_segmentation
 from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from tsm_kg.topology.segment import SegmentParams, auto_annotate, segment, segment_rooms
 

@@ -36,10 +36,10 @@ QUIT_WORDS = frozenset({"quit", "exit", "bye", "q"})
 
 
 def demo_map_path() -> Path:
-    """The embedded demo house, ``tsm_kg/sim/data/demo_tsm.json`` (found without importing tsm_kg.sim)."""
-    import tsm_kg
+    """The embedded demo house, ``tsm_kg/data/demo_tsm.json`` (found without importing tsm_kg.sim)."""
+    from tsm_kg.resources import package_file
 
-    return Path(tsm_kg.__file__).resolve().parent / "sim" / "data" / "demo_tsm.json"
+    return package_file("demo_tsm.json")
 
 
 def history_path() -> Path:

@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 
+from tsm_kg.io.rdf.formats import EXPORT_FORMATS
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -19,7 +21,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     target = p.add_mutually_exclusive_group(required=True)
     target.add_argument("-o", "--output", metavar="FILE", help="output file ('-' for stdout), written atomically")
     target.add_argument("--oxigraph", metavar="DIR", help="on-disk Oxigraph store (created, or maps replaced in it)")
-    p.add_argument("--format", default="ttl", choices=["ttl", "nt", "jsonld", "trig", "nq"], help="RDF format (default ttl)")
+    p.add_argument("--format", default="ttl", choices=[f.name for f in EXPORT_FORMATS], help="RDF format (default ttl)")
     p.add_argument("--inferred", action="store_true", help="add the triples the reasoning rules infer")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=_export)
@@ -37,27 +39,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from tsm_kg.io.tsmfile import read_tsm
     from tsm_kg.kg import export
 
+    tsms = [read_tsm(p) for p in args.paths]
     if args.oxigraph is not None:
-        report = export.export_oxigraph(args.paths, args.oxigraph)
+        report = export.export_oxigraph(tsms, args.oxigraph, sources=args.paths)
     elif args.output == "-":
-        data, report = export.render(args.paths, args.format, inferred=args.inferred)
+        data, report = export.render(tsms, args.format, inferred=args.inferred, sources=args.paths)
         sys.stdout.buffer.write(data)
         sys.stdout.flush()
         return 0
     else:
-        report = export.export_file(args.paths, args.output, args.format, inferred=args.inferred)
+        report = export.export_file(tsms, args.output, args.format, inferred=args.inferred, sources=args.paths)
     if not args.quiet:
         print(report.format_text())
     return 0
 
 
 def _reason(args: argparse.Namespace) -> int:
-    from tsm_kg.kg import reason
+    from tsm_kg.io.tsmfile import read_tsm
+    from tsm_kg.kg import reasoning_report
 
-    report = reason.run(args.path, check_with_hermit=args.check)
-    print(json.dumps(report) if args.json else reason.format_report(report))
+    report = reasoning_report.run(read_tsm(args.path), check_with_hermit=args.check)
+    print(json.dumps(report) if args.json else reasoning_report.format_report(report))
     if args.check and not report["check"]["consistent"]:
         return 1
     return 0

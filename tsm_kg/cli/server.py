@@ -54,9 +54,10 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _push(args: argparse.Namespace) -> int:
+    from tsm_kg.io.tsmfile import read_tsm
     from tsm_kg.kg.push import push
 
-    pushed = push(args.path, args.store, args.graph, inferred=not args.no_inferred)
+    pushed = push(read_tsm(args.path), args.store, args.graph, inferred=not args.no_inferred)
     if not args.quiet:
         for graph in pushed:
             print(f"{graph.graph}: {graph.triples} triples (HTTP {graph.status})")

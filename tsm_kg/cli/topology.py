@@ -99,7 +99,7 @@ def _topology(args: argparse.Namespace) -> int:
 
 
 def _route(args: argparse.Namespace) -> int:
-    from tsm_kg.topology.build import read_tsm
+    from tsm_kg.io.tsmfile import read_tsm
     from tsm_kg.topology.routes import route, route_dict
 
     r = route(read_tsm(args.tsm), args.source, args.target)

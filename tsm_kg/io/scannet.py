@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.errors import SequenceError
+from tsm_kg.io.images import DEPTH_SCALE, cv2_module, decode_color, decode_depth, decode_ids, read_bytes, resize_nearest
 from tsm_kg.model.frame import Frame
 
 __all__ = [
@@ -62,8 +63,6 @@ __all__ = [
     "DEPTH_SCALE",
 ]
 
-#: ScanNet depth PNGs hold millimetres.
-DEPTH_SCALE = 1000.0
 
 _COLOR_EXT = (".jpg", ".jpeg", ".png")
 _INT_STEM = re.compile(r"\d+\Z")
@@ -209,74 +208,6 @@ def read_timestamps(path: str | os.PathLike[str]) -> list[float]:
             except ValueError:
                 raise SequenceError(f"{path}: line {n}: {line.strip()!r} is not a number") from None
     return out
-
-
-# --------------------------------------------------------------------------- images
-
-
-def _cv2():
-    import cv2
-
-    return cv2
-
-
-def _read_bytes(path: Path) -> bytes | None:
-    try:
-        with open(path, "rb") as handle:
-            return handle.read()
-    except FileNotFoundError:
-        return None
-
-
-def _jpeg_complete(data: bytes) -> bool:
-    # libjpeg decodes a truncated file into a half-grey image with only a
-    # stderr message, so check the markers: SOI first, EOI last (0xFF 0xD9
-    # cannot occur in entropy-coded data, where 0xFF is always stuffed).
-    return data[:2] == b"\xff\xd8" and data.rstrip(b"\x00")[-2:] == b"\xff\xd9"
-
-
-def _decode(data: bytes, flags: int) -> np.ndarray | None:
-    cv2 = _cv2()
-    try:
-        img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), flags)
-    except cv2.error:
-        return None
-    return img
-
-
-def decode_color(data: bytes, suffix: str = ".jpg") -> np.ndarray | None:
-    """(H, W, 3) uint8 RGB from encoded colour bytes, None if corrupt."""
-    cv2 = _cv2()
-    if suffix.lower() in (".jpg", ".jpeg") and not _jpeg_complete(data):
-        return None
-    img = _decode(data, cv2.IMREAD_COLOR)
-    if img is None or img.ndim != 3 or img.shape[2] != 3:
-        return None
-    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-
-
-def decode_depth(data: bytes, scale: float = DEPTH_SCALE) -> np.ndarray | None:
-    """(h, w) float32 metres from a uint16 depth PNG, None if corrupt or not 16-bit single channel."""
-    img = _decode(data, _cv2().IMREAD_UNCHANGED)
-    if img is None or img.ndim != 2 or img.dtype != np.uint16:
-        return None
-    return img.astype(np.float32) / np.float32(scale)
-
-
-def _decode_ids(data: bytes) -> np.ndarray | None:
-    img = _decode(data, _cv2().IMREAD_UNCHANGED)
-    if img is None or img.ndim != 2 or img.dtype not in (np.uint8, np.uint16):
-        return None
-    return img.astype(np.uint16, copy=False)
-
-
-def _resize_nearest(ids: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    W, H = size
-    if ids.shape == (H, W):
-        return ids
-    cv2 = _cv2()
-    # INTER_NEAREST_EXACT samples at pixel centres; plain INTER_NEAREST is off by half a pixel.
-    return cv2.resize(ids, (W, H), interpolation=cv2.INTER_NEAREST_EXACT)
 
 
 # --------------------------------------------------------------------------- reader
@@ -460,7 +391,7 @@ class ScanNetSequence:
             self._skip("no_pose", index, "no finite pose")
             return None
         cpath = self._color.get(index)
-        data = _read_bytes(cpath) if cpath is not None else None
+        data = read_bytes(cpath) if cpath is not None else None
         if data is None:
             self._skip("missing_color", index, "colour image missing")
             return None
@@ -469,7 +400,7 @@ class ScanNetSequence:
             self._skip("corrupt", index, f"colour image {cpath.name} cannot be decoded")
             return None
         dpath = self._depth.get(index)
-        data = _read_bytes(dpath) if dpath is not None else None
+        data = read_bytes(dpath) if dpath is not None else None
         if data is None:
             self._skip("missing_depth", index, "depth image missing")
             return None
@@ -497,12 +428,12 @@ class ScanNetSequence:
         if not present:
             return None
         path = files.get(index)
-        data = _read_bytes(path) if path is not None else None
-        ids = _decode_ids(data) if data is not None else None
+        data = read_bytes(path) if path is not None else None
+        ids = decode_ids(data) if data is not None else None
         if ids is None:
             self.stats.bad_labels += 1
             return None
-        return _resize_nearest(ids, size)
+        return resize_nearest(ids, size)
 
 
 # --------------------------------------------------------------------------- writer
@@ -533,7 +464,7 @@ def _write(path: Path, data: bytes) -> None:
 
 
 def _encode(ext: str, img: np.ndarray, params: list[int] | None = None) -> bytes:
-    ok, buf = _cv2().imencode(ext, img, params or [])
+    ok, buf = cv2_module().imencode(ext, img, params or [])
     if not ok:  # pragma: no cover - OpenCV refuses only unsupported dtypes
         raise ValueError(f"OpenCV could not encode a {img.dtype} {img.shape} image as {ext}")
     return buf.tobytes()
@@ -559,7 +490,7 @@ def write_scannet_frame(
     Files are written plainly: wrap a whole sequence in
     :func:`tsm_kg.io.atomic.atomic_dir` to make it atomic.
     """
-    cv2 = _cv2()
+    cv2 = cv2_module()
     root = Path(out_dir)
     for sub in ("color", "depth", "pose"):
         (root / sub).mkdir(parents=True, exist_ok=True)

@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.errors import SequenceError
-from tsm_kg.io.scannet import SequenceStats, SequenceWarning, _read_bytes, decode_color, decode_depth
+from tsm_kg.io.images import decode_color, decode_depth, read_bytes
+from tsm_kg.io.scannet import SequenceStats, SequenceWarning
 from tsm_kg.model.frame import Frame, intrinsics
 
 __all__ = ["TumSequence", "TUM_INTRINSICS", "TUM_DEPTH_SCALE", "associate", "quaternion_pose", "read_tum_list"]
@@ -241,9 +242,9 @@ class TumSequence:
                 continue
             cpath = self.path / name
             dpath = self.path / self._depth_files[self._depth_of[index]]
-            cdata = _read_bytes(cpath)
+            cdata = read_bytes(cpath)
             color = decode_color(cdata, cpath.suffix) if cdata is not None else None
-            ddata = _read_bytes(dpath) if color is not None else None
+            ddata = read_bytes(dpath) if color is not None else None
             depth = decode_depth(ddata, self.depth_scale) if ddata is not None else None
             if cdata is None:
                 self.stats.missing_color += 1

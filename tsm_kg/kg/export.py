@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import gc
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,7 @@ from pyoxigraph import NamedNode, Quad
 
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_dir, atomic_write
+from tsm_kg.model import TSM
 
 #: Named graph of the ontology inside an exported store.
 ONTOLOGY_GRAPH = "https://w3id.org/tsm-kg/ontology"
@@ -42,29 +44,33 @@ class ExportReport:
         return f"wrote {self.target} ({self.format}): " + "; ".join(parts)
 
 
-def _load_all(sources: list[str | os.PathLike[str]]) -> list[Any]:
-    from tsm_kg.api import load
-
-    if not sources:
+def _checked(tsms: Sequence[TSM], sources: Sequence[str] | None) -> list[TSM]:
+    """The maps, if their names differ; ``sources`` (where each was read) only name them in messages."""
+    if not tsms:
         raise FormatError("no TSM given to export")
-    tsms = [load(s).tsm for s in sources]
+    names = list(sources) if sources is not None else [f"map {i + 1}" for i in range(len(tsms))]
     seen: dict[str, str] = {}
-    for src, tsm in zip(sources, tsms):
+    for src, tsm in zip(names, tsms):
         if tsm.name in seen:
             raise FormatError(f"{src}: map name {tsm.name!r} is also the name of {seen[tsm.name]}; names must differ")
-        seen[tsm.name] = str(src)
-    return tsms
+        seen[tsm.name] = src
+    return list(tsms)
 
 
-def render(sources: list[str | os.PathLike[str]], fmt: str, *, inferred: bool = False) -> tuple[bytes, ExportReport]:
-    """Serialise the maps at ``sources`` in ``fmt``; return the bytes and a report."""
-    from tsm_kg.kg.emit import emit, format_of, serialize_quads
+def render(tsms: Sequence[TSM], fmt: str, *, inferred: bool = False,
+           sources: Sequence[str] | None = None) -> tuple[bytes, ExportReport]:
+    """Serialise ``tsms`` in ``fmt``; return the bytes and a report.
+
+    With ``inferred=True`` the triples the reasoning rules infer are added
+    (in their own named graph for the dataset formats, merged otherwise).
+    """
+    from tsm_kg.io.rdf.emit import emit, format_of, serialize_quads
     from tsm_kg.kg.reason import infer
 
     key = format_of(fmt)
     quads: list[Quad] = []
     counts: dict[str, dict[str, int]] = {}
-    tsms = _load_all(sources)
+    tsms = _checked(tsms, sources)
     for tsm in tsms:
         asserted = emit(tsm)
         extra = infer(tsm).quads if inferred else []
@@ -73,19 +79,19 @@ def render(sources: list[str | os.PathLike[str]], fmt: str, *, inferred: bool = 
     return serialize_quads(quads, key, [t.name for t in tsms]), ExportReport("-", key, counts)
 
 
-def export_file(
-    sources: list[str | os.PathLike[str]], output: str | os.PathLike[str], fmt: str, *, inferred: bool = False
-) -> ExportReport:
-    """Write the maps at ``sources`` to ``output`` in ``fmt``, atomically."""
-    data, report = render(sources, fmt, inferred=inferred)
+def export_file(tsms: Sequence[TSM], output: str | os.PathLike[str], fmt: str, *, inferred: bool = False,
+                sources: Sequence[str] | None = None) -> ExportReport:
+    """Write ``tsms`` to ``output`` in ``fmt``, atomically."""
+    data, report = render(tsms, fmt, inferred=inferred, sources=sources)
     atomic_write(output, data)
     return ExportReport(str(output), report.format, report.maps)
 
 
-def export_oxigraph(sources: list[str | os.PathLike[str]], directory: str | os.PathLike[str]) -> ExportReport:
-    """Put the maps at ``sources`` (asserted + inferred graphs) and the ontology into an on-disk store."""
+def export_oxigraph(tsms: Sequence[TSM], directory: str | os.PathLike[str], *,
+                    sources: Sequence[str] | None = None) -> ExportReport:
+    """Put ``tsms`` (asserted + inferred graphs) and the ontology into an on-disk store."""
     target = Path(directory)
-    tsms = _load_all(sources)
+    tsms = _checked(tsms, sources)
     if target.exists() and not target.is_dir():
         raise FormatError(f"{target}: exists and is not a folder")
     if target.is_dir() and any(target.iterdir()):
@@ -98,10 +104,10 @@ def export_oxigraph(sources: list[str | os.PathLike[str]], directory: str | os.P
     return ExportReport(str(target), "oxigraph", counts)
 
 
-def _fill(folder: Path, tsms: list[Any]) -> dict[str, dict[str, int]]:
+def _fill(folder: Path, tsms: list[TSM]) -> dict[str, dict[str, int]]:
     from pyoxigraph import parse
 
-    from tsm_kg.kg import iris
+    from tsm_kg.io.rdf import iris
     from tsm_kg.kg.store import TsmStore
     from tsm_kg.resources import data_file
 

@@ -8,7 +8,7 @@ A push sends two graphs, each with one ``PUT`` (which *replaces* the graph,
 so pushing a map again never leaves stale triples):
 
 * the asserted graph, ``https://w3id.org/tsm-kg/graph/<name>`` (or
-  ``graph_iri``), with what :func:`tsm_kg.kg.emit.emit` says about the map;
+  ``graph_iri``), with what :func:`tsm_kg.io.rdf.emit.emit` says about the map;
 * the inferred graph, the same IRI plus ``/inferred``, with what the
   reasoning rules (:mod:`tsm_kg.kg.reason`) derive from it, so that remote
   queries see the same closure (``locatedIn`` chains, symmetric ``next_to``)
@@ -30,7 +30,6 @@ Examples
 
 from __future__ import annotations
 
-import os
 import urllib.error
 import urllib.parse
 import urllib.request
@@ -39,14 +38,10 @@ from dataclasses import dataclass
 
 import pyoxigraph as ox
 
-from tsm_kg.errors import TsmError
+from tsm_kg.errors import PushError, TsmError
 from tsm_kg.model import TSM
 
 __all__ = ["PushError", "PushedGraph", "push", "gsp_url"]
-
-
-class PushError(TsmError):
-    """A Graph Store request failed: names the URL and the HTTP status (or the network error)."""
 
 
 @dataclass(frozen=True)
@@ -69,14 +64,6 @@ def gsp_url(store_url: str, graph: str) -> str:
     return urllib.parse.urlunsplit((split.scheme, split.netloc, path, query, ""))
 
 
-def _tsm_of(path_or_tsm: TSM | str | os.PathLike[str]) -> TSM:
-    if isinstance(path_or_tsm, TSM):
-        return path_or_tsm
-    from tsm_kg.api import load
-
-    return load(path_or_tsm).tsm
-
-
 def _put(url: str, triples: Iterable[ox.Triple], timeout_s: float) -> int:
     body = ox.serialize(list(triples), format=ox.RdfFormat.N_TRIPLES)
     request = urllib.request.Request(url, data=body, method="PUT", headers={"Content-Type": "application/n-triples"})
@@ -93,7 +80,7 @@ def _put(url: str, triples: Iterable[ox.Triple], timeout_s: float) -> int:
 
 
 def push(
-    path_or_tsm: TSM | str | os.PathLike[str],
+    tsm: TSM,
     store_url: str,
     graph_iri: str | None = None,
     *,
@@ -104,8 +91,8 @@ def push(
 
     Parameters
     ----------
-    path_or_tsm : TSM or path
-        The map, or a build folder / ``tsm.ttl`` / ``tsm.json`` to load it from.
+    tsm : TSM
+        The map.
     store_url : str
         A store's base URL (Oxigraph: ``http://host:7878``) or a full Graph
         Store endpoint URL.
@@ -128,10 +115,9 @@ def push(
         If a request fails; the message names the URL and the HTTP status.
         A failure on the inferred graph leaves the asserted one replaced.
     """
-    from tsm_kg.kg import iris
-    from tsm_kg.kg.emit import emit
+    from tsm_kg.io.rdf import iris
+    from tsm_kg.io.rdf.emit import emit
 
-    tsm = _tsm_of(path_or_tsm)
     if graph_iri is not None:
         try:
             asserted_iri = ox.NamedNode(graph_iri).value

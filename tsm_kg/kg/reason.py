@@ -27,20 +27,19 @@ Examples
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from pyoxigraph import NamedNode, Quad, RdfFormat, Store, Triple, parse
 
-from tsm_kg.errors import FormatError, QueryError, TsmError
-from tsm_kg.kg import iris
+from tsm_kg.errors import QueryError, TsmError
+from tsm_kg.io.rdf import iris
+from tsm_kg.kg.sparqltok import RDF_TYPE_IRI, tokens
 from tsm_kg.resources import data_dir
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -121,24 +120,6 @@ class _Op:
     writes: frozenset[str] | None
 
 
-_TOKEN = re.compile(r"""
-    (?P<ws>\s+|\#[^\n]*)
-  | (?P<iri><[^<>"{}|^`\\\s]*>)
-  | (?P<lit>(?:"(?:[^"\\\n]|\\.)*"|'(?:[^'\\\n]|\\.)*')(?:\^\^(?:<[^<>"{}|^`\\\s]*>|[A-Za-z][\w.-]*:[\w-]*)|@[A-Za-z-]+)?)
-  | (?P<var>[?$]\w+)
-  | (?P<pname>(?:[A-Za-z][\w.-]*)?:(?:[\w-]+(?:\.+[\w-]+)*)?)
-  | (?P<word>[A-Za-z_]\w*)
-  | (?P<num>[+-]?\d+(?:\.\d+)?(?:[eE][+-]?\d+)?)
-  | (?P<punct>.)
-""", re.VERBOSE | re.DOTALL)
-_RDF_TYPE_IRI = "http://www.w3.org/1999/02/22-rdf-syntax-ns#type"
-
-
-def _tokens(text: str) -> list[tuple[str, str, int, int]]:
-    """(kind, text, start, end) of each token of a SPARQL text, blanks and comments left out."""
-    return [(m.lastgroup, m.group(), m.start(), m.end()) for m in _TOKEN.finditer(text) if m.lastgroup != "ws"]
-
-
 def _operations(r: Rule) -> list[_Op]:
     """Split a rule into its operations and find each one's predicates; one opaque op if unsure.
 
@@ -148,7 +129,7 @@ def _operations(r: Rule) -> list[_Op]:
     the number of rounds stay those of running every rule every round.
     """
     whole = [_Op(r, r.text, None, None)]
-    toks = _tokens(r.text)
+    toks = tokens(r.text)
     prefixes: dict[str, str] = {}
     i = 0
     while i < len(toks) and toks[i][1].upper() in ("PREFIX", "BASE"):
@@ -216,7 +197,7 @@ def _predicates(toks: list[tuple[str, str, int, int]], prefixes: dict[str, str])
                     pfx, local = value.split(":", 1)
                     out.add(prefixes[pfx] + local)
                 elif value == "a":
-                    out.add(_RDF_TYPE_IRI)
+                    out.add(RDF_TYPE_IRI)
                 else:
                     return None
                 pos = "o"
@@ -339,7 +320,7 @@ def infer_triples(asserted: Iterable[Triple], selected: Iterable[str] | None = N
 
 def infer(tsm: TSM, selected: Iterable[str] | None = None) -> Inference:
     """Infer the triples of ``tsm``'s map; the quads lie in its inferred graph."""
-    from tsm_kg.kg.emit import ntriples
+    from tsm_kg.io.rdf.emit import ntriples
 
     return _infer(ntriples(tsm), tsm.name, _chosen(selected))[0]
 
@@ -374,251 +355,3 @@ def materialize(
     if nq:
         store.bulk_load(nq, format=RdfFormat.N_QUADS, lenient=True)
     return inference
-
-
-# --------------------------------------------------------------------------- HermiT (owlready2)
-
-
-@dataclass(frozen=True)
-class CheckReport:
-    """HermiT's verdict on a map with the ontology.
-
-    ``consistent`` is HermiT's answer; ``inferred_classes`` maps each data
-    individual's IRI to every named class HermiT puts it in (asserted ones and
-    superclasses included, ``owl:Thing`` left out); ``property_values`` the
-    entailed values of the object properties asked for (IRI -> property local
-    name -> sorted IRIs, asserted ones included); ``message`` says why when
-    inconsistent. ``unsatisfiable`` lists the ontology's classes HermiT finds
-    equivalent to ``owl:Nothing`` (none, for a sound ontology), and
-    ``superclasses`` maps each ``tsm:`` class to all its named superclasses
-    after classification.
-    """
-
-    consistent: bool
-    inferred_classes: dict[str, list[str]] = field(default_factory=dict)
-    property_values: dict[str, dict[str, list[str]]] = field(default_factory=dict)
-    message: str = ""
-    seconds: float = 0.0
-    unsatisfiable: list[str] = field(default_factory=list)
-    superclasses: dict[str, list[str]] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "consistent": self.consistent,
-            "unsatisfiable": self.unsatisfiable,
-            "inferred_classes": self.inferred_classes,
-            "property_values": self.property_values,
-            "message": self.message,
-            "seconds": self.seconds,
-        }
-
-
-#: Megabytes of heap for HermiT's JVM: owlready2's 2000 MB default is far more than a map needs.
-JAVA_MEMORY = 512
-
-
-def java_available() -> bool:
-    """Whether a ``java`` executable is on the PATH (HermiT needs one)."""
-    import shutil
-
-    return shutil.which("java") is not None
-
-
-def check(source: Any, *, properties: Iterable[str] = (), extra: Iterable[Triple] = ()) -> CheckReport:
-    """Check a map with HermiT: consistency and the classes of every individual.
-
-    Parameters
-    ----------
-    source : TSM, path or iterable of Triple
-        A TSM, a file :func:`tsm_kg.api.load` accepts, or asserted triples.
-    properties : iterable of str
-        Local names of ``tsm:`` object properties whose entailed values to
-        report in ``property_values``; each costs one probe class per
-        individual, so keep this for small maps.
-    extra : iterable of Triple
-        More triples to add (tests use this to make a map inconsistent).
-
-    Raises
-    ------
-    TsmError
-        When Java is missing or owlready2 cannot read the ontology.
-    """
-    from tsm_kg.kg.emit import triples as emit_triples
-    from tsm_kg.model import TSM as TsmModel
-
-    if isinstance(source, TsmModel):
-        data = list(emit_triples(source))
-    elif isinstance(source, (str, os.PathLike)):
-        from tsm_kg.api import load
-
-        data = list(emit_triples(load(source).tsm))
-    else:
-        data = list(source)
-    data += list(extra)
-    if not java_available():
-        raise TsmError("HermiT needs Java (a 'java' executable on the PATH); none was found")
-    return _hermit(data, tuple(properties))
-
-
-def _ontology_triples() -> list[Triple]:
-    from pyoxigraph import parse
-
-    path = data_dir("ontology") / "tsm.ttl"
-    try:
-        return [q.triple for q in parse(path=str(path))]
-    except SyntaxError as exc:
-        raise FormatError(f"{path}: {exc}") from None
-
-
-def _probes(data: list[Triple], properties: tuple[str, ...]) -> tuple[list[Triple], dict[str, tuple[str, str]]]:
-    """Classes that turn property-value entailment into classification.
-
-    HermiT's own listing of property instances (``-Y``) leaves out values that
-    follow from subproperties and inverses, so each question "which ``s`` have
-    ``p`` value ``o``?" is asked as a class ``Probe ≡ p value o``: the
-    individuals HermiT realises as members are exactly those for which
-    ``s p o`` is entailed.
-    """
-    from pyoxigraph import BlankNode
-
-    from tsm_kg.kg.vocab import OWL_NS, RDF_TYPE, TSM
-
-    owl = {n: NamedNode(OWL_NS + n) for n in ("Class", "Restriction", "equivalentClass", "onProperty", "hasValue")}
-    individuals = sorted({t.subject for t in data if t.predicate == RDF_TYPE and isinstance(t.subject, NamedNode)}, key=str)
-    extra: list[Triple] = []
-    probes: dict[str, tuple[str, str]] = {}
-    for prop in properties:
-        for k, ind in enumerate(individuals):
-            probe = NamedNode(f"urn:x-tsm-kg:probe:{prop}:{k}")
-            restriction = BlankNode()
-            extra += [
-                Triple(probe, RDF_TYPE, owl["Class"]),
-                Triple(probe, owl["equivalentClass"], restriction),
-                Triple(restriction, RDF_TYPE, owl["Restriction"]),
-                Triple(restriction, owl["onProperty"], TSM[prop]),
-                Triple(restriction, owl["hasValue"], ind),
-            ]
-            probes[probe.value] = (prop, ind.value)
-    return extra, probes
-
-
-def _hermit(data: list[Triple], properties: tuple[str, ...]) -> CheckReport:
-    import owlready2
-    from pyoxigraph import RdfFormat, serialize
-
-    start = time.perf_counter()
-    owlready2.reasoning.JAVA_MEMORY = JAVA_MEMORY
-    probe_triples, probes = _probes(data, properties)
-    world = owlready2.World()
-    nt = serialize(_ontology_triples() + data + probe_triples, format=RdfFormat.N_TRIPLES)
-    individuals = {s.value for s in {t.subject for t in data} if isinstance(s, NamedNode)}
-    with tempfile.TemporaryDirectory(prefix="tsm-hermit-") as tmp:
-        path = Path(tmp) / "map.nt"
-        path.write_bytes(nt)
-        onto = world.get_ontology(path.as_uri()).load(format="ntriples")
-        try:
-            with onto:
-                owlready2.sync_reasoner_hermit(world, debug=0)
-        except owlready2.OwlReadyInconsistentOntologyError as exc:
-            return CheckReport(False, message=_one_line(str(exc)) or "inconsistent", seconds=time.perf_counter() - start)
-        except owlready2.OwlReadyJavaError as exc:
-            raise TsmError(f"HermiT failed: {_one_line(str(exc))}") from None
-    from tsm_kg.kg.vocab import CLASSES, TSM
-
-    unsatisfiable = sorted(
-        c.iri for c in world.inconsistent_classes()
-        if hasattr(c, "iri") and c.iri not in probes and c.iri != "http://www.w3.org/2002/07/owl#Nothing"
-    )
-    supers: dict[str, list[str]] = {}
-    for local in CLASSES:
-        cls = world[TSM[local].value]
-        if cls is not None:
-            supers[cls.iri] = sorted(
-                a.iri for a in cls.ancestors(include_self=False)
-                if isinstance(a, owlready2.ThingClass) and a.iri != _OWL_THING
-            )
-    classes: dict[str, list[str]] = {}
-    values: dict[str, dict[str, list[str]]] = {}
-    for iri in sorted(individuals):
-        ind = world[iri]
-        if ind is None or not isinstance(ind, owlready2.Thing):
-            continue
-        found = {c.iri for c in ind.INDIRECT_is_a if isinstance(c, owlready2.ThingClass)}
-        classes[iri] = sorted(c for c in found if c not in probes and not c.startswith(_OWL_THING))
-        for c in found & probes.keys():
-            prop, obj = probes[c]
-            values.setdefault(iri, {}).setdefault(prop, []).append(obj)
-    for per in values.values():
-        for prop in per:
-            per[prop].sort()
-    return CheckReport(True, classes, values, seconds=time.perf_counter() - start,
-                       unsatisfiable=unsatisfiable, superclasses=supers)
-
-
-_OWL_THING = "http://www.w3.org/2002/07/owl#Thing"
-
-
-def _one_line(text: str) -> str:
-    return " ".join(text.split())[:500]
-
-
-def run(source: Any, *, check_with_hermit: bool = False) -> dict[str, Any]:
-    """Materialise the rules for the map at ``source`` (a path or a TSM); a report for ``tsm-kg reason``.
-
-    The report holds the map name, asserted and inferred triple counts, new
-    triples per rule, rounds and seconds; with ``check_with_hermit`` also
-    HermiT's consistency verdict and the classes it infers for rooms.
-    """
-    from tsm_kg.kg.emit import triples as emit_triples
-    from tsm_kg.model import TSM as TsmModel
-
-    if isinstance(source, TsmModel):
-        tsm = source
-    else:
-        from tsm_kg.api import load
-
-        tsm = load(source).tsm
-    asserted = sum(1 for _ in emit_triples(tsm))
-    inference = infer(tsm)
-    out: dict[str, Any] = {
-        "map": tsm.name,
-        "asserted": asserted,
-        "inferred": inference.total,
-        "rules": inference.counts,
-        "rounds": inference.rounds,
-        "seconds": round(inference.seconds, 4),
-    }
-    if check_with_hermit:
-        report = check(tsm)
-        from tsm_kg.kg import iris
-        from tsm_kg.kg.vocab import NS
-
-        rooms = {}
-        for room_id in tsm.rooms:
-            iri = iris.node_iri(tsm.name, room_id).value
-            rooms[room_id] = [c[len(NS):] for c in report.inferred_classes.get(iri, []) if c.startswith(NS)]
-        out["check"] = {
-            "consistent": report.consistent,
-            "message": report.message,
-            "unsatisfiable": report.unsatisfiable,
-            "room_classes": rooms,
-            "seconds": round(report.seconds, 2),
-        }
-    return out
-
-
-def format_report(report: dict[str, Any]) -> str:
-    """The text ``tsm-kg reason`` prints for a :func:`run` report."""
-    lines = [
-        f"map {report['map']}: {report['asserted']} asserted triples, {report['inferred']} inferred "
-        f"in {report['rounds']} rounds ({report['seconds'] * 1000:.1f} ms)"
-    ]
-    width = max((len(n) for n in report["rules"]), default=0)
-    lines += [f"  {name:<{width}}  {count}" for name, count in report["rules"].items()]
-    chk = report.get("check")
-    if chk is not None:
-        verdict = "consistent" if chk["consistent"] else f"INCONSISTENT: {chk['message']}"
-        lines.append(f"HermiT: {verdict} ({chk['seconds']:.1f} s)")
-        for room, classes in chk["room_classes"].items():
-            lines.append(f"  {room}: {', '.join(classes)}")
-    return "\n".join(lines)

@@ -86,7 +86,7 @@ from xml.sax.saxutils import quoteattr as _xml_attr
 
 import pyoxigraph as ox
 
-from tsm_kg.errors import QueryError, TsmError
+from tsm_kg.errors import QueryError, QueryTimeout, ServerError, TsmError
 
 __all__ = [
     "SparqlServer",
@@ -163,14 +163,6 @@ _PREFIXES = {
 _UPDATE_KEYWORDS = ("INSERT", "DELETE", "LOAD", "CLEAR", "CREATE", "DROP", "COPY", "MOVE", "ADD", "WITH")
 _READ_ONLY_MESSAGE = "this endpoint is read-only: SPARQL Update is refused"
 MAX_BODY_BYTES = 1 << 20
-
-
-class QueryTimeout(QueryError):
-    """A query ran past the server's time limit and was stopped."""
-
-
-class ServerError(TsmError):
-    """The endpoint cannot start: a bad setting, or an address that is in use or unknown."""
 
 
 # --------------------------------------------------------------------------- content negotiation
@@ -1134,7 +1126,7 @@ def serve(
     cleanly and raises ``KeyboardInterrupt`` for the caller to report.
     """
     from tsm_kg.api import load
-    from tsm_kg.kg.vocab import PREFIXES
+    from tsm_kg.io.rdf.vocab import PREFIXES
 
     km = load(path)
     page = Path(path) / "index.html"

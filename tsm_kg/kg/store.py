@@ -3,7 +3,7 @@
 :class:`TsmStore` wraps a pyoxigraph :class:`~pyoxigraph.Store` (in memory,
 or on disk in a folder that ``oxigraph serve --location DIR`` opens). Each
 map lives in two named graphs of its own: the asserted graph
-(:func:`~tsm_kg.kg.iris.graph_iri`) that :mod:`tsm_kg.kg.emit` writes, and
+(:func:`~tsm_kg.io.rdf.iris.graph_iri`) that :mod:`tsm_kg.io.rdf.emit` writes, and
 the inferred graph that :mod:`tsm_kg.kg.reason` materialises beside it.
 
 Queries run over a dataset built per call: its default graph is the union of
@@ -42,10 +42,10 @@ from pyoxigraph import (BlankNode, Literal, NamedNode, Quad, QueryBoolean, Query
                         Variable)
 
 from tsm_kg.errors import QueryError, UnknownNodeError
-from tsm_kg.kg import iris
-from tsm_kg.kg.emit import double, ntriples
+from tsm_kg.io.rdf import iris
+from tsm_kg.io.rdf.emit import double, ntriples
 from tsm_kg.kg.reason import Inference, materialize
-from tsm_kg.kg.vocab import NS, PREFIXES, RELATION_PROPERTIES, TSM, property_for
+from tsm_kg.io.rdf.vocab import NS, PREFIXES, RELATION_PROPERTIES, TSM, property_for
 from tsm_kg.model import TSM as TsmModel
 from tsm_kg.resources import data_dir
 
@@ -248,7 +248,7 @@ class TsmStore:
         name = self._one_name(name)
         tsm = self._maps[name]
         if tsm is None:
-            from tsm_kg.kg.parse import from_store
+            from tsm_kg.io.rdf.parse import from_store
 
             tsm = self._maps[name] = from_store(self._store, name)
         return tsm

@@ -50,6 +50,7 @@ import numpy as np
 
 from tsm_kg.errors import FormatError
 from tsm_kg.perception.detectors.base import Detection, FrameDetections
+from tsm_kg.resources import package_file
 
 __all__ = [
     "DEFAULT_IGNORE",
@@ -88,7 +89,7 @@ DEFAULT_IGNORE: frozenset[str] = frozenset(
 )  # fmt: skip
 
 #: The prior shipped with the package (see ``docs/perception-graphs.md``).
-DEFAULT_PRIOR_PATH = Path(__file__).resolve().parent / "data" / "relation_prior.json"
+DEFAULT_PRIOR_PATH = package_file("relation_prior.json", must_exist=False)
 
 PRIOR_FORMAT = "tsm-kg-relation-prior"
 

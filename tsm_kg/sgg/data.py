@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from tsm_kg.errors import FormatError
+from tsm_kg.errors import FormatError, VGFormatError
 
 __all__ = [
     "VGFormatError",
@@ -64,10 +64,6 @@ __all__ = [
     "SYNTHETIC_OBJECTS",
     "SYNTHETIC_PREDICATES",
 ]
-
-
-class VGFormatError(FormatError):
-    """A Visual Genome file is missing or does not follow the public format."""
 
 
 _OBJECT_ALIASES = {

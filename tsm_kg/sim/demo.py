@@ -6,7 +6,7 @@ project's own builder makes from the demo house's map and annotation
 carry scene graphs taken straight from the furniture boxes rather than from
 perception. The question-answering command uses it as its default map until
 the perception pipeline builds one from video. A pre-built copy ships as
-``tsm_kg/sim/data/demo_tsm.json`` (see :func:`embedded_demo_path`) so that
+``tsm_kg/data/demo_tsm.json`` (see :func:`embedded_demo_path`) so that
 loading it takes milliseconds; a test checks it equals what the generator
 builds now. Refresh it with::
 
@@ -47,8 +47,10 @@ _VERSION_FILE = "generator_version.txt"
 
 
 def embedded_demo_path() -> Path:
-    """Path of the committed ground-truth demo map ``tsm_kg/sim/data/demo_tsm.json``."""
-    return Path(__file__).resolve().parent / "data" / "demo_tsm.json"
+    """Path of the committed ground-truth demo map ``tsm_kg/data/demo_tsm.json``."""
+    from tsm_kg.resources import package_file
+
+    return package_file("demo_tsm.json", must_exist=False)
 
 
 def load_embedded_demo() -> TSM:

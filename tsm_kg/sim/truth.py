@@ -31,7 +31,7 @@ from typing import Any
 
 from tsm_kg.model import Relation, SceneGraph, SceneObject
 from tsm_kg.sim.house import Furniture, House
-from tsm_kg.topology.evaluate_segmentation import DoorRecord
+from tsm_kg.io.truth import DoorRecord
 
 #: Version of the ``truth.json`` layout (docs/sim.md).
 TRUTH_FORMAT_VERSION = 1

@@ -128,30 +128,3 @@ def auto_annotation_file(
         ann = auto_annotate(grid, map_ref)
     annotation_io.write(ann, out)
     return ann
-
-
-def read_tsm(path: str | os.PathLike[str]) -> TSM:
-    """Read a TSM from a ``tsm.json`` file or a build folder holding one.
-
-    Raises
-    ------
-    FormatError
-        The path is missing, the folder has no ``tsm.json``, or the file is invalid.
-    """
-    from tsm_kg.errors import FormatError
-    from tsm_kg.io import tsmjson
-
-    p = Path(path)
-    if p.is_dir():
-        if not (p / "tsm.json").is_file():
-            raise FormatError(f"{p}: folder holds no tsm.json")
-        p = p / "tsm.json"
-    elif not p.exists():
-        raise FormatError(f"{p}: no such file or folder")
-    return tsmjson.read(p)
-
-
-def tsm_file(path: str | os.PathLike[str]) -> Path:
-    """The ``tsm.json`` that ``path`` names: the path itself, or ``tsm.json`` inside a folder."""
-    p = Path(path)
-    return p / "tsm.json" if p.is_dir() else p

@@ -29,7 +29,6 @@ Examples
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -37,21 +36,9 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.errors import MapError
-from tsm_kg.model import Point2
+from tsm_kg.io.truth import DoorRecord
 from tsm_kg.model.annotation import Annotation
-
-
-@dataclass(frozen=True)
-class DoorRecord:
-    """A door for scoring: jambs in metres and, optionally, the label ids of its two rooms."""
-
-    a: Point2
-    b: Point2
-    rooms: tuple[int, int] | None = None
-
-    @property
-    def midpoint(self) -> Point2:
-        return ((self.a[0] + self.b[0]) / 2, (self.a[1] + self.b[1]) / 2)
+from tsm_kg.topology.matching import match_points
 
 
 @dataclass(frozen=True)
@@ -148,18 +135,14 @@ def evaluate_segmentation(
     d_matched = 0
     d_correct = 0
     errors: list[float] = []
-    if pred_doors and true_doors:
-        cost = np.array([[math.dist(p.midpoint, t.midpoint) for t in true_doors] for p in pred_doors])
-        rows, cols = linear_sum_assignment(cost)
-        for r, c in zip(rows, cols):
-            if cost[r, c] <= door_tolerance:
-                d_matched += 1
-                errors.append(float(cost[r, c]))
-                pd, td = pred_doors[r], true_doors[c]
-                if pd.rooms is not None and td.rooms is not None:
-                    mapped = {matches.get(k) for k in pd.rooms}
-                    if mapped == set(td.rooms):
-                        d_correct += 1
+    for r, c, dist in match_points([d.midpoint for d in pred_doors], [d.midpoint for d in true_doors], door_tolerance):
+        d_matched += 1
+        errors.append(dist)
+        pd, td = pred_doors[r], true_doors[c]
+        if pd.rooms is not None and td.rooms is not None:
+            mapped = {matches.get(k) for k in pd.rooms}
+            if mapped == set(td.rooms):
+                d_correct += 1
     return SegmentationScores(
         rooms_true=len(t_ids),
         rooms_found=len(p_ids),

@@ -159,7 +159,7 @@ def plot_tsm_file(
     """
     from tsm_kg.errors import MapError
     from tsm_kg.io.rosmap import load_map
-    from tsm_kg.topology.build import read_tsm, tsm_file
+    from tsm_kg.io.tsmfile import read_tsm, tsm_file
 
     tsm = read_tsm(tsm_path)
     file = tsm_file(tsm_path)

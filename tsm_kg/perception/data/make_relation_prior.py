@@ -21,9 +21,9 @@ file with one counted from data with ``tsm-kg priors --vg DIR -o prior.json``.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 from tsm_kg.perception.sdr import PredicateStats, RelationPrior, save_prior
+from tsm_kg.resources import package_file
 
 ON = ("on", 0.30, 0.12)
 NEXT_TO = ("next_to", 0.45, 0.12)
@@ -80,4 +80,4 @@ def build() -> RelationPrior:
 
 
 if __name__ == "__main__":
-    save_prior(build(), Path(__file__).with_name("relation_prior.json"))
+    save_prior(build(), package_file("relation_prior.json", must_exist=False))

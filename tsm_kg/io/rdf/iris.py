@@ -40,7 +40,7 @@ from urllib.parse import quote
 from pyoxigraph import NamedNode
 
 from tsm_kg.errors import FormatError
-from tsm_kg.kg.vocab import DATA_NS, GRAPH_NS
+from tsm_kg.io.rdf.vocab import DATA_NS, GRAPH_NS
 from tsm_kg.model import ID_PATTERN
 
 

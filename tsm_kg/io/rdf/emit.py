@@ -1,11 +1,11 @@
 """TSM -> RDF: every field of ``tsm.json`` (FORMATS.md 6) as triples under the TSM ontology.
 
 :func:`emit` gives the asserted quads of one map, all in the map's named
-graph (:func:`tsm_kg.kg.iris.graph_iri`); :func:`serialize` writes them as
+graph (:func:`tsm_kg.io.rdf.iris.graph_iri`); :func:`serialize` writes them as
 Turtle, N-Triples, JSON-LD, TriG or N-Quads with pyoxigraph's serialisers
-(no rdflib). :mod:`tsm_kg.kg.parse` reads them back into an equal TSM.
+(no rdflib). :mod:`tsm_kg.io.rdf.parse` reads them back into an equal TSM.
 
-What is written, per resource (IRIs as in :mod:`tsm_kg.kg.iris`):
+What is written, per resource (IRIs as in :mod:`tsm_kg.io.rdf.iris`):
 
 - the map: ``a tsm:Map``, ``tsm:name``, ``tsm:mapFile`` (when set) and
   ``tsm:hasRoom`` / ``tsm:hasDoor`` / ``tsm:hasEdge`` for its parts;
@@ -46,25 +46,15 @@ from functools import lru_cache
 from collections.abc import Iterable, Iterator
 from typing import Any
 
-from pyoxigraph import Literal, NamedNode, Quad, RdfFormat, Triple
+from pyoxigraph import Literal, Quad, RdfFormat, Triple
 from pyoxigraph import parse as _ox_parse
 from pyoxigraph import serialize as _ox_serialize
 
-from tsm_kg.errors import FormatError
-from tsm_kg.kg import iris
-from tsm_kg.kg.vocab import BEHAVIORS, PREFIXES, RDF_TYPE, RDFS_LABEL, TSM, XSD_DOUBLE, property_for, room_class
+from tsm_kg.io.rdf import formats, iris
+from tsm_kg.io.rdf.vocab import BEHAVIORS, PREFIXES, RDF_TYPE, RDFS_LABEL, TSM, XSD_DOUBLE, property_for, room_class
 from tsm_kg.model import TSM as TsmModel
-from tsm_kg.model import Door, Edge, Room, SceneObject
+from tsm_kg.model import Door, Room, SceneObject
 
-#: Export format names -> (pyoxigraph format, whether it holds named graphs).
-FORMATS: dict[str, tuple[RdfFormat, bool]] = {
-    "ttl": (RdfFormat.TURTLE, False),
-    "nt": (RdfFormat.N_TRIPLES, False),
-    "jsonld": (RdfFormat.JSON_LD, True),
-    "trig": (RdfFormat.TRIG, True),
-    "nq": (RdfFormat.N_QUADS, True),
-}
-_ALIASES = {"turtle": "ttl", "ntriples": "nt", "n-triples": "nt", "json-ld": "jsonld", "nquads": "nq", "n-quads": "nq"}
 
 
 def double(value: float) -> Literal:
@@ -304,10 +294,7 @@ def _door(name: str, prefix: str, d: str, door: Door, index: int) -> Iterator[st
 
 def format_of(name: str) -> str:
     """Normalise an export format name (``"turtle"`` -> ``"ttl"``); :class:`FormatError` if unknown."""
-    key = _ALIASES.get(name.lower(), name.lower())
-    if key not in FORMATS:
-        raise FormatError(f"unknown RDF format {name!r}; expected one of {', '.join(FORMATS)}")
-    return key
+    return formats.by_name(name).name
 
 
 def prefixes_for(names: Iterable[str] = ()) -> dict[str, str]:
@@ -321,7 +308,8 @@ def prefixes_for(names: Iterable[str] = ()) -> dict[str, str]:
 
 def serialize_quads(quads: Iterable[Quad], fmt: str, names: Iterable[str] = ()) -> bytes:
     """Serialise quads in export format ``fmt``; triple formats merge the graphs."""
-    rdf_format, has_graphs = FORMATS[format_of(fmt)]
+    info = formats.by_name(fmt)
+    rdf_format, has_graphs = info.rdf_format, info.has_graphs
     if rdf_format in (RdfFormat.TURTLE, RdfFormat.TRIG):
         quads = _grouped(quads)  # one block per subject reads better; order stays deterministic
     items: Iterable[Quad | Triple] = quads if has_graphs else _unique_triples(quads)
@@ -344,15 +332,10 @@ def _unique_triples(quads: Iterable[Quad]) -> list[Triple]:
     return list(seen)
 
 
-def serialize(tsm: TsmModel, fmt: str = "ttl", *, inferred: bool = False) -> bytes:
-    """Return ``tsm`` as RDF bytes in ``fmt`` (``ttl``, ``nt``, ``jsonld``, ``trig`` or ``nq``).
+def serialize(tsm: TsmModel, fmt: str = "ttl") -> bytes:
+    """Return the asserted triples of ``tsm`` as RDF bytes in ``fmt`` (``ttl``, ``nt``, ``jsonld``, ``trig`` or ``nq``).
 
-    With ``inferred=True`` the triples the reasoning rules infer are added
-    (in their own named graph for the dataset formats, merged otherwise).
+    The reasoning rules' triples are not here: :func:`tsm_kg.kg.export.render`
+    adds them (``inferred=True``).
     """
-    quads = emit(tsm)
-    if inferred:
-        from tsm_kg.kg.reason import infer
-
-        quads += infer(tsm).quads
-    return serialize_quads(quads, fmt, [tsm.name])
+    return serialize_quads(emit(tsm), fmt, [tsm.name])

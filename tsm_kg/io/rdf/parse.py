@@ -1,4 +1,4 @@
-"""RDF -> TSM: read the triples :mod:`tsm_kg.kg.emit` writes back into an equal :class:`~tsm_kg.model.TSM`.
+"""RDF -> TSM: read the triples :mod:`tsm_kg.io.rdf.emit` writes back into an equal :class:`~tsm_kg.model.TSM`.
 
 The reader works on plain triples indexed by subject, so it accepts any of
 the export formats, a pyoxigraph store, or a list of triples. Triples the
@@ -15,7 +15,7 @@ property.
 Examples
 --------
 >>> from tsm_kg.model import TSM, TopoMap, Room
->>> from tsm_kg.kg.emit import serialize
+>>> from tsm_kg.io.rdf.emit import serialize
 >>> tsm = TSM(TopoMap({"room_1": Room("room_1", "kitchen_1", (1.0, 2.0))}, {}), name="demo")
 >>> loads(serialize(tsm, "ttl"), "ttl") == tsm
 True
@@ -32,13 +32,12 @@ from typing import Any
 from pyoxigraph import Literal, NamedNode, Quad, Store, Triple, parse
 
 from tsm_kg.errors import FormatError
-from tsm_kg.kg import iris
-from tsm_kg.kg.emit import FORMATS, format_of
-from tsm_kg.kg.vocab import BEHAVIORS, GRAPH_NS, RDF_TYPE, TSM, XSD_DECIMAL, XSD_DOUBLE, XSD_INTEGER, XSD_STRING
+from tsm_kg.io.rdf import iris
+from tsm_kg.io.rdf import formats
+from tsm_kg.io.rdf.vocab import BEHAVIORS, GRAPH_NS, RDF_TYPE, TSM, XSD_DECIMAL, XSD_DOUBLE, XSD_INTEGER, XSD_STRING
 from tsm_kg.model import TSM as TsmModel
 from tsm_kg.model import Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, TopoMap
 
-_EXTENSIONS = {".ttl": "ttl", ".nt": "nt", ".jsonld": "jsonld", ".json-ld": "jsonld", ".trig": "trig", ".nq": "nq"}
 _BEHAVIOR_OF = {TSM[local].value: Behavior(code) for code, local in BEHAVIORS.items()}
 
 
@@ -155,7 +154,7 @@ def from_store(store: Store, name: str, source: str = "store") -> TsmModel:
 
 def loads(data: bytes | str, fmt: str, name: str | None = None, source: str = "RDF") -> TsmModel:
     """Parse RDF text or bytes in export format ``fmt`` (``ttl``, ``nt``, ``jsonld``, ``trig``, ``nq``)."""
-    rdf_format = FORMATS[format_of(fmt)][0]
+    rdf_format = formats.by_name(fmt).rdf_format
     if isinstance(data, str):
         data = data.encode("utf-8")
     try:
@@ -169,9 +168,10 @@ def read(path: str | os.PathLike[str], name: str | None = None, fmt: str | None 
     """Read a TSM from an RDF file; the format comes from the extension unless ``fmt`` is given."""
     p = Path(path)
     if fmt is None:
-        fmt = _EXTENSIONS.get(p.suffix.lower())
-        if fmt is None:
-            raise FormatError(f"{p}: unknown RDF file extension {p.suffix!r}; expected one of {sorted(_EXTENSIONS)}")
+        info = formats.by_suffix(p.suffix)
+        if info is None:
+            raise FormatError(f"{p}: unknown RDF file extension {p.suffix!r}; expected one of {sorted(formats.suffixes())}")
+        fmt = info.name
     try:
         data = p.read_bytes()
     except OSError as exc:
