@@ -344,8 +344,10 @@ def _label_table(labels: Sequence[str], ignore: frozenset[str]) -> LabelTable:
 
     names = [x for x in labels if x not in ignore]
     sim: Callable[[str, str], float] = global_graph.word_vector_similarity()
-    model = getattr(global_graph, "_sentence_model", None)
-    if callable(model) and names:
+    from tsm_kg import textmodel
+
+    model = textmodel.sentence_model
+    if names:
         # the same similarity as the pipeline's default (WordVectorSimilarity), fed from one encode call
         texts = [x.replace("_", " ") for x in names]
         vectors = dict(zip(texts, np.asarray(model().encode(texts, convert_to_numpy=True), dtype=np.float64)))

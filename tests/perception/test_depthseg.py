@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from tsm_kg.errors import ModelError
-from tsm_kg.perception.detectors import FrameDetections, get_detector, known_detectors
+from tsm_kg.perception.detection import FrameDetections
+from tsm_kg.perception.detectors import get_detector, known_detectors
 from tsm_kg.perception.detectors.depthseg import propose_segments
 from tsm_kg.model.frame import Frame, intrinsics
 

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from tsm_kg.errors import ConfigError, ModelError
-from tsm_kg.perception.detectors import Detection, FrameDetections, get_detector, known_detectors
+from tsm_kg.perception.detection import Detection, FrameDetections
+from tsm_kg.perception.detectors import get_detector, known_detectors
 
 
 def frame(index=0, instances=None, labels=None, color=None):

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from tsm_kg.errors import ConfigError
-from tsm_kg.perception.detectors.base import Detection, FrameDetections, get_detector
+from tsm_kg.perception.detection import Detection, FrameDetections
+from tsm_kg.perception.detectors.base import get_detector
 from tsm_kg.model.frame import Frame, intrinsics
 from tsm_kg.perception.global_graph import (
     GlobalSceneGraph,

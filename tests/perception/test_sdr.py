@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tsm_kg.errors import FormatError
-from tsm_kg.perception.detectors.base import Detection, FrameDetections
+from tsm_kg.perception.detection import Detection, FrameDetections
 from tsm_kg.perception.sdr import (
     DEFAULT_IGNORE,
     PredicateStats,

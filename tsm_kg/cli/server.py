@@ -38,7 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from tsm_kg.kg.server import serve
+    from tsm_kg.server.app import serve
 
     def ready(url: str) -> None:
         if not args.quiet:

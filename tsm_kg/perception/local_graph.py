@@ -35,7 +35,7 @@ from collections import Counter
 from dataclasses import dataclass
 import numpy as np
 
-from tsm_kg.perception.detectors.base import FrameDetections
+from tsm_kg.perception.detection import FrameDetections
 from tsm_kg.model.frame import Frame
 from tsm_kg.perception.geometry import backproject_pixels, color_to_depth_index, transform_points
 

@@ -300,9 +300,9 @@ def _embedding_matcher(min_similarity: float) -> Callable[[str], tuple[str, floa
     memo: dict[str, tuple[str, float] | None] = {}
 
     def encode(texts: list[str]) -> np.ndarray:
-        from tsm_kg.perception.global_graph import _sentence_model
+        from tsm_kg.textmodel import sentence_model
 
-        v = np.asarray(_sentence_model().encode(texts, convert_to_numpy=True), dtype=float)
+        v = np.asarray(sentence_model().encode(texts, convert_to_numpy=True), dtype=float)
         return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-12)
 
     def similar(word: str) -> tuple[str, float] | None:

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.errors import FormatError
-from tsm_kg.perception.detectors.base import Detection, FrameDetections
+from tsm_kg.perception.detection import Detection, FrameDetections
 from tsm_kg.resources import package_file
 
 __all__ = [

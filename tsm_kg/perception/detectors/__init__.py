@@ -5,13 +5,6 @@
 True
 """
 
-from tsm_kg.perception.detectors.base import (
-    Detection,
-    Detector,
-    FrameDetections,
-    get_detector,
-    known_detectors,
-    register,
-)
+from tsm_kg.perception.detectors.base import Detector, get_detector, known_detectors, register
 
-__all__ = ["Detection", "Detector", "FrameDetections", "get_detector", "known_detectors", "register"]
+__all__ = ["Detector", "get_detector", "known_detectors", "register"]

@@ -61,7 +61,8 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.errors import ModelError
-from tsm_kg.perception.detectors.base import Detection, FrameDetections, register
+from tsm_kg.perception.detection import Detection, FrameDetections
+from tsm_kg.perception.detectors.base import register
 from tsm_kg.resources import PACKAGE_DATA, package_file
 
 __all__ = [

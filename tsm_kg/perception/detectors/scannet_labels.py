@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from tsm_kg.perception.detectors.base import Detection, FrameDetections, register
+from tsm_kg.perception.detection import Detection, FrameDetections
+from tsm_kg.perception.detectors.base import register
 
 __all__ = ["ScanNetLabelDetector"]
 

@@ -1,7 +1,7 @@
 """The SPARQL endpoint driven by real clients, answers compared with Oxigraph's own server.
 
 Every client (SPARQLWrapper, rdflib's SPARQLStore, Debian's ``roqet``) asks
-the same question of ``tsm_kg.kg.server`` and of ``oxigraph
+the same question of ``tsm_kg.server.app`` and of ``oxigraph
 serve-read-only`` started on the same data, and the parsed answers must be
 equal. The data is ``tests/data/kg/two_maps.trig``: two small maps in two
 named graphs, with literals that exercise CSV quoting, language tags,
@@ -29,7 +29,7 @@ from pathlib import Path
 import pyoxigraph as ox
 import pytest
 
-from tsm_kg.kg.server import make_server
+from tsm_kg.server.app import make_server
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "kg" / "two_maps.trig"
 OXIGRAPH = Path(os.environ.get("VIRTUAL_ENV", Path(__file__).resolve().parents[2] / ".venv")) / "bin" / "oxigraph"

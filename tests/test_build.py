@@ -203,6 +203,7 @@ def test_unnamed_rooms_are_labelled_from_their_objects(small_inputs, tmp_path, k
 def test_cli_build(small_inputs, tmp_path, monkeypatch, capsys, kit):
     import numpy as np
 
+    from tsm_kg import textmodel
     from tsm_kg.perception import global_graph
 
     class FakeModel:  # stands in for the sentence model: one fixed random vector per text
@@ -213,7 +214,7 @@ def test_cli_build(small_inputs, tmp_path, monkeypatch, capsys, kit):
             return np.stack([np.random.default_rng(sum(map(ord, t))).normal(size=8) for t in texts])
 
     fake = FakeModel()
-    monkeypatch.setattr(global_graph, "_sentence_model", lambda: fake)
+    monkeypatch.setattr(textmodel, "sentence_model", lambda: fake)
     monkeypatch.setattr(global_graph, "_SHARED", None)
     out = tmp_path / "cli_out"
     assert main(["build", str(small_inputs / "rooms.yaml"), "-o", str(out), "--jobs", "1", "--quiet"]) == 0

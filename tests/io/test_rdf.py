@@ -105,7 +105,7 @@ def test_iris_are_stable_across_processes(flat):
     code = (
         "import sys; sys.path.insert(0, %r); from conftest import make_flat; "
         "from tsm_kg.io.rdf.emit import serialize; sys.stdout.buffer.write(serialize(make_flat(), 'nt'))"
-    ) % str(Path(__file__).parent)
+    ) % str(Path(__file__).parents[1])
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, check=True, env={"PYTHONHASHSEED": "7"}).stdout
     assert out == emit.serialize(flat, "nt")
     assert b"_:" not in out

@@ -36,7 +36,7 @@ from pathlib import Path
 import pyoxigraph as ox
 import pytest
 
-from tsm_kg.kg.server import GRAPH_TYPES, SOLUTION_TYPES, make_server, negotiate
+from tsm_kg.server.app import GRAPH_TYPES, SOLUTION_TYPES, make_server, negotiate
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "kg" / "two_maps.trig"
 GA = "https://example.org/graph/house_a"
@@ -429,7 +429,7 @@ def test_a_worker_killed_from_outside_is_replaced(server):
 
 
 def test_bad_settings_are_user_errors():
-    from tsm_kg.kg.server import ServerError
+    from tsm_kg.server.app import ServerError
 
     with pytest.raises(ServerError, match="time limit must be > 0 s, not 0"):
         make_server(ox.Store(), port=0, timeout_s=0)
