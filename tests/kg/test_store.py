@@ -46,9 +46,19 @@ def test_every_query_file_parses_and_documents_itself(name, flat_store):
     Store().query(text)
 
 
-def test_every_rule_file_parses():
-    for path in sorted((data_dir("queries") / "rules").glob("*.ru")):
-        Store().update(path.read_text(encoding="utf-8"))
+RULE_FILES = sorted((data_dir("queries") / "rules").glob("*.ru"))
+
+
+def test_the_rule_files_are_there():
+    # the parse test below is parametrised over the glob: an empty glob must fail here, not pass there
+    assert [p.name for p in RULE_FILES] == [
+        "01_in_located.ru", "02_on_chain.ru", "03_transitive_located_in.ru", "04_inverse_contains.ru",
+        "05_symmetric.ru", "06_inverse_relations.ru", "07_related_to.ru", "08_door_adjacency.ru"]
+
+
+@pytest.mark.parametrize("path", RULE_FILES, ids=lambda p: p.stem)
+def test_every_rule_file_parses(path):
+    Store().update(path.read_text(encoding="utf-8"))
 
 
 def test_list_rooms(flat_store):

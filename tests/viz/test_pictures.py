@@ -18,6 +18,16 @@ from tsm_kg.viz.pictures import write_pictures
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
+def pixels_near(path: Path, colour: str, tolerance: int = 8) -> int:
+    """How many pixels of a PNG are within ``tolerance`` (per channel) of a matplotlib colour."""
+    from matplotlib.colors import to_rgb
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(path).convert("RGB"), dtype=int)
+    target = np.array([round(255 * c) for c in to_rgb(colour)])
+    return int((np.abs(rgb - target).max(axis=2) <= tolerance).sum())
+
+
 def kitchen() -> Room:
     objs = (SceneObject("table_1", "table", (1.0, 1.0, 0.4)), SceneObject("cup_1", "cup", (1.0, 1.0, 0.8)),
             SceneObject("chair_1", "chair", (1.6, 1.0, 0.45)), SceneObject("plate_1", "plate", (1.0, 1.0, 0.8)))
@@ -75,6 +85,18 @@ def test_write_pictures(tmp_path: Path) -> None:
         assert p.read_bytes()[:8] == PNG
     w, h = Image.open(tmp_path / "scene_graphs" / "room_1.png").size
     assert w > h > 400
+    # The pictures hold what they draw: the map its LR, ER arrows (no CR edge in this map) and door
+    # nodes; the kitchen's scene graph its "on" and "next_to" arrows; the bedroom no arrow at all.
+    from tsm_kg.viz.mapplot import COLORS
+    from tsm_kg.viz.scenegraph import PREDICATE_COLORS
+
+    map_png = tmp_path / "map.png"
+    assert pixels_near(map_png, COLORS[Behavior.LR]) > 20 and pixels_near(map_png, COLORS[Behavior.ER]) > 20
+    assert pixels_near(map_png, "tab:orange") > 20
+    kitchen_png, bedroom_png = tmp_path / "scene_graphs" / "room_1.png", tmp_path / "scene_graphs" / "room_2.png"
+    assert pixels_near(kitchen_png, PREDICATE_COLORS["on"]) > 20
+    assert pixels_near(kitchen_png, PREDICATE_COLORS["next_to"]) > 20
+    assert pixels_near(bedroom_png, PREDICATE_COLORS["on"]) == 0
     # Without a grid only the scene graphs are drawn.
     again = write_pictures(tsm, None, tmp_path / "nogrid")
     assert [p.name for p in again] == ["room_1.png", "room_2.png"]
@@ -90,6 +112,10 @@ def test_plot_cli_objects(tmp_path: Path) -> None:
     assert main(["plot", str(tmp_path), "-o", str(tmp_path / "b.png")]) == 0
     a, b = (tmp_path / "a.png").read_bytes(), (tmp_path / "b.png").read_bytes()
     assert a[:8] == PNG and b[:8] == PNG and a != b
+    # --objects draws room_1's four objects as diamonds in its room colour (room_2 is in its own frame)
+    from tsm_kg.viz.scenegraph import ROOM_COLORS
+
+    assert pixels_near(tmp_path / "a.png", ROOM_COLORS[0]) > pixels_near(tmp_path / "b.png", ROOM_COLORS[0]) + 10
 
 
 def test_write_thumbnails(tmp_path: Path) -> None:
