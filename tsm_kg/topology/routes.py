@@ -39,12 +39,12 @@ from __future__ import annotations
 
 import heapq
 import math
-import re
 from itertools import count
 from typing import TYPE_CHECKING, Any
 
 from tsm_kg.errors import NoRouteError, UnknownNodeError
 from tsm_kg.model import TSM, Behavior, Edge, Route, TopoMap
+from tsm_kg.topology.names import PlaceNames
 
 if TYPE_CHECKING:  # pragma: no cover
     import networkx as nx
@@ -89,52 +89,28 @@ def to_networkx(topo: TopoMap | TSM) -> nx.MultiDiGraph:
     return g
 
 
-def _norm(word: str) -> str:
-    """Case, spaces, hyphens and underscores do not matter: ``"Bedroom 2"`` ~ ``bedroom_2``."""
-    return re.sub(r"[\s_\-]+", "", word.strip().lower())
+def resolve_node(topo: TopoMap | TSM, word: str, here: str | None = None) -> str:
+    """The node id that ``word`` names, by the one place-name resolver (:mod:`tsm_kg.topology.names`).
 
-
-def resolve_node(topo: TopoMap | TSM, word: str) -> str:
-    """The node id that ``word`` names: an id, a room label, or either written loosely.
-
-    Tried in order: an exact node id, an exact room label, then ids and
-    labels compared without case, spaces, hyphens or underscores
-    (``"Bedroom 2"``, ``"bedroom-2"`` and ``"BEDROOM_2"`` all name
-    ``bedroom_2``).
+    An exact node id or room label first, then ids and labels written loosely
+    (``"Bedroom 2"``, ``"bedroom-2"``, ``"bedroom two"``), ordinals
+    (``"the second bedroom"``), a category with one room (``"kitchen"``,
+    ``"garden"``) and typos (``"kitchn"``); ``here`` is the current room.
 
     Raises
     ------
     UnknownNodeError
-        Nothing matches (the message lists the known labels), or the loose
-        form matches several nodes.
+        Nothing matches (the message lists the known labels), or the words
+        name several nodes (the message lists them).
 
     Examples
     --------
     >>> from tsm_kg.model import Room, TopoMap
     >>> t = TopoMap({"room_8": Room("room_8", "bedroom_2", (0.0, 0.0))}, {})
-    >>> resolve_node(t, "room_8"), resolve_node(t, "bedroom_2"), resolve_node(t, " Bedroom 2 ")
+    >>> resolve_node(t, "room_8"), resolve_node(t, "bedroom_2"), resolve_node(t, " Bedroom two ")
     ('room_8', 'room_8', 'room_8')
     """
-    t = _topo(topo)
-    if word in t.rooms or word in t.doors:
-        return word
-    for room in t.rooms.values():
-        if room.label == word:
-            return room.id
-    key = _norm(word)
-    matches: list[str] = []
-    for node_id in t.node_ids():
-        names = [node_id] + ([t.rooms[node_id].label] if node_id in t.rooms else [])
-        if any(_norm(n) == key for n in names) and node_id not in matches:
-            matches.append(node_id)
-    if len(matches) == 1:
-        return matches[0]
-    if matches:
-        raise UnknownNodeError(f"{word!r} names several nodes: {', '.join(matches)}")
-    labels = ", ".join(sorted(r.label for r in t.rooms.values()))
-    doors = ", ".join(sorted(t.doors))
-    known = f"rooms: {labels}" + (f"; doors: {doors}" if doors else "")
-    raise UnknownNodeError(f"no room or door named {word!r} (known {known})")
+    return PlaceNames(_topo(topo)).require(word, here=here)
 
 
 def route_text(topo: TopoMap | TSM, edges: tuple[Edge, ...]) -> str:
