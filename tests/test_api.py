@@ -46,10 +46,16 @@ def test_load_errors(tmp_path):
         load(tmp_path / "tsm.ttl")
 
 
-def test_store_is_lazy(km):
-    assert km._store is None
-    km.objects_in("room_1")
-    assert km._store is not None
+def test_store_is_built_only_for_queries():
+    """A route needs no RDF store; the first object query builds it (seen from the modules a process loads)."""
+    code = (
+        "import sys; from tsm_kg.api import load; from tsm_kg.resources import package_file; "
+        "km = load(package_file('demo_tsm.json')); km.route('kitchen', 'bedroom 2'); "
+        "print('tsm_kg.kg.store' in sys.modules, 'pyoxigraph' in sys.modules); km.objects_in('kitchen_1'); "
+        "print('tsm_kg.kg.store' in sys.modules, 'pyoxigraph' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False", "True", "True"]
 
 
 def test_objects_in_and_on(km, flat):
@@ -79,12 +85,22 @@ def test_sparql_gives_python_values(km):
 
 
 def test_unknown_arguments(km):
-    with pytest.raises(UnknownNodeError, match=r"no room 'attic_1' in map 'flat_7' \(rooms: room_1 \(kitchen_1\)"):
+    with pytest.raises(UnknownNodeError, match=r"^no room or door named 'attic_1' \(known rooms: bedroom_1, corridor_1, "
+                                              r"kitchen_1\)"):
         km.objects_in("attic_1")
     with pytest.raises(UnknownNodeError, match=r"no object 'obj_99' in map 'flat_7'"):
         km.objects_on("obj_99")
-    with pytest.raises(UnknownNodeError, match=r"no room 'door_1'"):
+    with pytest.raises(UnknownNodeError, match=r"^'door_1' is a door, not a room$"):
         km.adjacent("door_1")
+
+
+def test_rooms_by_place_words(km, flat):
+    # the one resolver of tsm_kg.topology.names: loose labels, number words, categories, typos
+    assert km.room_id("Bedroom one") == km.room_id("the bedroom") == km.room_id("bedrom") == "room_3"
+    assert km.objects_in("kitchn") == km.objects_in("kitchen_1")
+    with pytest.raises(UnknownNodeError, match=r"^'here' needs the current room"):
+        km.room_id("here")
+    assert km.room_id("here", here="room_2") == "room_2"
 
 
 def test_api_import_stays_light():
@@ -103,14 +119,17 @@ def test_route_delegates_to_topology_routes(km):
     assert r.nodes == ("room_1", "door_1", "door_2", "room_3")
     assert r.distance == pytest.approx(1.6213203435596424 + 3.1 + 2.0)
     assert [e.behavior.value for e in r.edges] == ["LR", "CR", "ER"]
-    with pytest.raises(UnknownNodeError, match=r"attic"):
+    with pytest.raises(UnknownNodeError, match=r"^no room or door named 'attic'"):
         km.route("attic", "room_3")
+    assert km.route("kitchn", "bedroom one").nodes == ("room_1", "door_1", "door_2", "room_3")
 
 
-def test_ask_delegates_to_qa(km, monkeypatch):
-    import tsm_kg.qa.answer as answer
+def test_ask_answers_with_one_answerer_per_map(km, flat):
+    from tsm_kg.qa.answer import Answerer
 
-    seen = {}
-    monkeypatch.setattr(answer, "ask", lambda k, q, here=None: seen.setdefault("call", (k, q, here)))
-    km.ask("where is the cup?", here="room_2")
-    assert seen["call"] == (km, "where is the cup?", "room_2")
+    a = km.ask("where is the cup?", here="corridor")
+    assert a.to_dict() == Answerer(km).ask("where is the cup?", here="room_2").to_dict()
+    assert (a.intent, a.results) == ("where", [{"room": "room_1", "label": "kitchen_1"}])
+    assert km.answerer() is km.answerer()
+    other = KnowledgeMap(flat)
+    assert other.answerer() is not km.answerer()

@@ -33,9 +33,11 @@ from typing import TYPE_CHECKING, Any
 
 from tsm_kg.errors import UnknownNodeError
 from tsm_kg.model import TSM, Room, Route, SceneObject
+from tsm_kg.topology.names import PlaceNames
 
 if TYPE_CHECKING:  # pragma: no cover
     from tsm_kg.kg.store import TsmStore
+    from tsm_kg.qa.answer import Answer, Answerer
 
 def load(path: str | os.PathLike[str]) -> KnowledgeMap:
     """Open a TSM: a build folder, a ``tsm.json`` or an RDF file (:func:`tsm_kg.io.tsmfile.read_tsm`).
@@ -67,6 +69,8 @@ class KnowledgeMap:
         self.source = None if source is None else Path(source)
         self._store: TsmStore | None = None
         self._objects = {o.id: o for r in tsm.rooms.values() for o in r.scene_graph.objects}
+        self._names: PlaceNames | None = None
+        self._answerer: Answerer | None = None
 
     def __repr__(self) -> str:
         return f"KnowledgeMap({self.tsm.name!r}, {len(self.tsm.rooms)} rooms, {len(self._objects)} objects)"
@@ -82,20 +86,26 @@ class KnowledgeMap:
 
     # ------------------------------------------------------------------ resolving arguments
 
-    def room_id(self, room: str | Room) -> str:
-        """The id of a room given by id, label (``kitchen_1``) or :class:`Room`.
+    @property
+    def names(self) -> PlaceNames:
+        """The place names of this map (:class:`tsm_kg.topology.names.PlaceNames`), built on first use."""
+        if self._names is None or self._names.topo is not self.tsm.topo:
+            self._names = PlaceNames(self.tsm)
+        return self._names
 
-        Raises :class:`UnknownNodeError` naming the value and the known rooms.
+    def room_id(self, room: str | Room, here: str | None = None) -> str:
+        """The id of a room given by id, label, :class:`Room` or place words (``"bedroom two"``, ``"kitchn"``).
+
+        Words are resolved by :mod:`tsm_kg.topology.names`, as ``tsm-ask`` and
+        ``tsm-kg route`` resolve them; ``here`` is the current room, for
+        ``"here"`` and ``"the other bedroom"``. Raises
+        :class:`UnknownNodeError` naming the value and the known rooms.
         """
         if isinstance(room, Room):
             room = room.id
         if room in self.tsm.rooms:
             return room
-        for r in self.tsm.rooms.values():
-            if r.label == room:
-                return r.id
-        known = ", ".join(f"{r.id} ({r.label})" for r in self.tsm.rooms.values())
-        raise UnknownNodeError(f"no room {room!r} in map {self.tsm.name!r} (rooms: {known or 'none'})")
+        return self.names.require(room, here=here, rooms_only=True)
 
     def object_id(self, obj: str | SceneObject) -> str:
         """The id of an object given by id or :class:`SceneObject`; :class:`UnknownNodeError` otherwise."""
@@ -164,19 +174,25 @@ class KnowledgeMap:
         rows = self.store.select("adjacent", room=self.room_id(room))
         return [self.tsm.rooms[i] for i in self._ids(rows, "room2")]
 
-    def route(self, a: str, b: str) -> Route:
-        """The shortest route from node ``a`` to node ``b`` (ids, or words such as room labels).
+    def route(self, a: str, b: str, here: str | None = None) -> Route:
+        """The shortest route from ``a`` to ``b``: node ids or place words (``"bedroom two"``, ``"the garden"``).
 
-        Delegates to :func:`tsm_kg.topology.routes.route` after resolving both
-        ends with :func:`tsm_kg.topology.routes.resolve_node`.
+        Both ends are resolved by :mod:`tsm_kg.topology.names` (``here`` is the
+        current room), then searched by :func:`tsm_kg.topology.routes.route`.
         """
         from tsm_kg.topology import routes
 
-        topo = self.tsm.topo
-        return routes.route(topo, routes.resolve_node(topo, a), routes.resolve_node(topo, b))
+        names = self.names
+        return routes.route(self.tsm.topo, names.require(a, here=here), names.require(b, here=here))
 
-    def ask(self, question: str, here: str | None = None) -> Any:
-        """Answer a plain-language question (see :func:`tsm_kg.qa.answer.ask`)."""
-        from tsm_kg.qa.answer import ask
+    def answerer(self) -> Answerer:
+        """The question answerer of this map (:class:`tsm_kg.qa.answer.Answerer`), built once."""
+        if self._answerer is None or self._answerer.tsm is not self.tsm:
+            from tsm_kg.qa.answer import Answerer
 
-        return ask(self, question, here=here)
+            self._answerer = Answerer(self)
+        return self._answerer
+
+    def ask(self, question: str, here: str | None = None) -> Answer:
+        """Answer a plain-language question (see :func:`tsm_kg.qa.answer.ask`); ``here`` is the current room."""
+        return self.answerer().ask(question, here=here)

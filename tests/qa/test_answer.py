@@ -7,7 +7,7 @@ import json
 import pytest
 
 from tsm_kg.errors import UnknownNodeError
-from tsm_kg.qa.answer import Answer, ask, resolve_here
+from tsm_kg.qa.answer import Answer, Answerer, ask
 
 
 def objects(answer):
@@ -68,10 +68,17 @@ def test_ambiguous_category_asks_which(km):
     assert a.answer == "Which bedroom do you mean: bedroom_1 (room_3) or bedroom_2 (room_4)?"
 
 
-def test_unknown_place(km):
+def test_a_kind_of_place_the_map_lacks_keeps_the_intent(km):
     a = ask(km, "how do I get to the garage", here="room_1")
+    assert (a.intent, a.results, a.sparql, a.answer) == ("route", None, None, "There is no garage in this map.")
+    b = ask(km, "list the bathrooms")
+    assert (b.intent, b.results, b.answer) == ("list_rooms", [], "There is no bathroom in this map.")
+
+
+def test_unknown_place(km):
+    a = ask(km, "how do I get to the zorblax", here="room_1")
     assert (a.intent, a.results, a.sparql) == ("unknown", None, None)
-    assert a.answer.startswith("I do not know a place called 'garage'.")
+    assert a.answer.startswith("I do not know a place called 'zorblax'.")
     assert "kitchen_1, corridor_1, bedroom_1, bedroom_2, living_room_1" in a.answer
 
 
@@ -103,7 +110,8 @@ def test_no_route_between_unconnected_rooms():
         ("what is near the sink", "relation", ["obj_4"]),  # near asks next_to too
         ("what is in front of the sofa", "relation", ["obj_20"]),
         ("what is behind the coffee table", "relation", ["obj_17"]),  # inverse of in front of
-        ("what is beside the couch", "relation", []),
+        # the living room states no next-to relation; by position the tv (1.0 m from the sofa) is beside it
+        ("what is beside the couch", "relation", ["obj_18"]),
     ],
 )
 def test_object_questions(km, question, intent, expected):
@@ -206,8 +214,8 @@ def test_list_rooms(km):
     b = ask(km, "list all bedrooms")
     assert rooms(b) == ["room_3", "room_4"]
     assert b.answer == "2 bedrooms: bedroom_1 (room_3) and bedroom_2 (room_4)."
-    c = ask(km, "list all garages")
-    assert c.intent == "unknown" and "no kind of room called 'garages'" in c.answer
+    c = ask(km, "list all zorblaxes")
+    assert c.intent == "unknown" and "no kind of room called 'zorblaxes'" in c.answer
 
 
 def test_describe(km):
@@ -230,10 +238,20 @@ def test_describe(km):
     assert [x["room"] for x in corridor["adjacent"]] == ["room_1", "room_3", "room_4", "room_5"]
 
 
-def test_unknown_object(km):
+def test_a_thing_the_map_lacks_keeps_the_intent_and_is_never_swapped(km):
     a = ask(km, "where is the piano")
+    assert (a.intent, a.results, a.sparql, a.answer) == ("where", [], None, "I know of no piano in this map.")
+    b = ask(km, "which rooms have a computer")
+    assert (b.intent, b.results, b.answer) == ("rooms_with", [], "I know of no computer in this map.")
+    c = ask(km, "how many toilets are there")
+    assert (c.intent, c.results) == ("count", {"count": 0})
+    assert ask(km, "is there a bathtub").results == {"exists": False}
+
+
+def test_unknown_object(km):
+    a = ask(km, "where is the zorblax")
     assert (a.intent, a.results, a.sparql) == ("unknown", None, None)
-    assert a.answer.startswith("I do not know any object called 'piano' in this map.")
+    assert a.answer.startswith("I do not know any object called 'zorblax' in this map.")
 
 
 def test_unparsed_question(km):
@@ -266,8 +284,8 @@ def test_answer_json_has_exactly_the_fields_of_formats_7(km):
 
 
 def test_here_must_name_one_room(km):
-    assert resolve_here(km, "Bedroom 2") == "room_4"
-    assert resolve_here(km, None) is None
+    assert Answerer(km).resolve_here("Bedroom 2") == "room_4"
+    assert Answerer(km).resolve_here(None) is None
     with pytest.raises(UnknownNodeError, match="current room 'garage' names no room of the map"):
         ask(km, "what is here", here="garage")
     with pytest.raises(UnknownNodeError, match="current room 'bedroom' is ambiguous: it may be bedroom_1"):
@@ -277,3 +295,23 @@ def test_here_must_name_one_room(km):
 def test_api_ask_calls_qa(km):
     a = km.ask("where is the tv")
     assert isinstance(a, Answer) and a.results == [{"room": "room_5", "label": "living_room_1"}]
+
+
+def test_next_to_by_position_only_where_no_relation_is_recorded():
+    from tsm_kg.api import KnowledgeMap
+    from tsm_kg.model import TSM, Relation, Room, SceneGraph, SceneObject, TopoMap
+
+    def obj(oid, label, x):
+        return SceneObject(oid, label, (x, 1.0, 0.4))
+
+    bare = SceneGraph((obj("bed_1", "bed", 1.0), obj("nightstand_1", "nightstand", 1.8), obj("chair_1", "chair", 3.5)))
+    stated = SceneGraph((obj("bed_2", "bed", 1.0), obj("lamp_2", "lamp", 1.5), obj("rug_2", "rug", 4.0)),
+                        (Relation("rug_2", "next_to", "bed_2"),))
+    km = KnowledgeMap(TSM(TopoMap({"room_1": Room("room_1", "bedroom_1", (1.0, 1.0), bare),
+                                   "room_2": Room("room_2", "bedroom_2", (6.0, 1.0), stated)}, {})))
+    a = km.ask("what is next to the bed in bedroom 1")
+    assert (a.intent, objects(a)) == ("relation", ["nightstand_1"])
+    assert a.answer == ("No relation is recorded, but by position (within 1 m) next to the bed in bedroom_1: "
+                        "nightstand.")
+    # bedroom_2's scene graph says what is next to its bed: the lamp 0.5 m away is not added
+    assert objects(km.ask("what is next to the bed in bedroom 2")) == ["rug_2"]

@@ -8,12 +8,10 @@ IRIs of the map, never the words that were typed.
 from __future__ import annotations
 
 import json
-import re
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tsm_kg.kg.store import named_query, query_names
 from tsm_kg.qa.parse import INTENTS, parse
 
 NASTY = [
@@ -55,37 +53,20 @@ questions = st.one_of(
               st.sampled_from(TEMPLATES), words, words),
 )
 
-VALUES = re.compile(r" VALUES \((?:\?\w+ ?)+\) \{ \((.*)\) \}\n")
-HEADER = re.compile(r"^# (\w+):", re.M)
-
-
-def check_sparql(km, sparql):
-    """The text is the named queries joined, plus VALUES lines of map terms only."""
-    names = [n for n in HEADER.findall(sparql) if n in query_names()]
-    assert names, sparql
-    labels = {o.label for r in km.tsm.rooms.values() for o in r.scene_graph.objects}
-    categories = {r.category for r in km.tsm.rooms.values()}
-    iri_prefix = f"<https://w3id.org/tsm-kg/data/{km.tsm.name}/"
-    for terms in VALUES.findall(sparql):
-        for term in re.findall(r'<[^>]*>|"[^"]*"', terms):
-            if term.startswith("<"):
-                assert term.startswith(iri_prefix) or term.startswith("<https://w3id.org/tsm-kg/ontology#"), term
-            else:
-                assert term.strip('"') in labels | categories, term
-    # the store inserts each VALUES line right after the first "{"; taking it out gives the files back
-    assert VALUES.sub("", sparql) == "\n\n".join(named_query(n) for n in names)
-
-
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(questions)
-def test_parse_never_raises(text):
+def test_parse_never_raises_and_slots_are_words_that_were_said(text):
     intent = parse(text)
-    assert intent.name in INTENTS
+    words = f" {intent.text} "
+    for name, value in intent.slots().items():
+        if name != "predicate":  # a predicate is named by the scene graph, not as said
+            assert f" {value} " in words, (name, value, intent.text)
+    assert (intent.name == "unknown") == (intent.reason is not None)
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(questions)
-def test_ask_never_raises_and_never_changes_query_text(km, text):
+def test_ask_never_raises_and_never_changes_query_text(km, check_sparql, text):
     a = km.ask(text, here="room_2")
     assert a.intent in INTENTS
     json.loads(a.to_json())
@@ -101,7 +82,7 @@ def test_long_input(km):
     assert parse("a" * 10_000).name == "unknown"
 
 
-def test_nasty_words_in_a_known_question_still_bind_the_label(km):
+def test_nasty_words_in_a_known_question_still_bind_the_label(km, check_sparql):
     assert km.ask('what is on the "table" } ; DROP ALL #').intent == "unknown"  # "table drop" is no label
     a = km.ask('what is on the "table"?! } ; #')
     assert a.intent == "objects_on"
@@ -111,13 +92,20 @@ def test_nasty_words_in_a_known_question_still_bind_the_label(km):
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.one_of(st.text(max_size=30), st.sampled_from(["kitchen", "Bedroom 2", "room_3", "door_2", "bedroom", "'"])))
-def test_here_is_a_room_or_an_unknown_node_error(km, here):
+@given(st.one_of(st.text(max_size=30), st.sampled_from(["kitchen", "Bedroom 2", "room_3", "door_2", "bedroom", "'",
+                                                         "kitchn", "the second bedroom", "hallway"])))
+def test_here_is_a_room_or_an_unknown_node_error(km, tsm, here):
+    """"what is here" lists exactly the objects of the room that ``here`` names, or refuses it naming the words."""
     from tsm_kg.errors import UnknownNodeError
+    from tsm_kg.topology.names import PlaceNames
 
+    m = PlaceNames(tsm).resolve(here)
     try:
         a = km.ask("what is here", here=here)
     except UnknownNodeError as exc:
-        assert "current room" in str(exc)
+        assert str(exc).startswith(f"current room {here!r} ")
+        assert not (m.status == "found" and m.node in tsm.rooms)
     else:
-        assert a.intent in ("objects_in", "unknown")
+        assert m.status == "found" and m.node in tsm.rooms
+        assert a.intent == "objects_in"
+        assert sorted(r["object"] for r in a.results) == sorted(o.id for o in tsm.rooms[m.node].scene_graph.objects)

@@ -130,17 +130,16 @@ def _stdin_lines(stream: TextIO) -> Iterator[str]:
 def _answer_all(args: argparse.Namespace) -> int:
     from tsm_kg.api import load
     from tsm_kg.errors import TsmError
-    from tsm_kg.qa.answer import ask, resolve_here
 
     km = load(args.tsm if args.tsm is not None else demo_map_path())
-    here = resolve_here(km, args.here)
+    here = km.answerer().resolve_here(args.here)
     questions: Any = questions_of(args.questions)  # given but blank: answered (as not understood)
     interactive = not questions and sys.stdin.isatty()
     if not questions:
         questions = _interactive_lines() if interactive else _stdin_lines(sys.stdin)
     for q in questions:
         try:
-            answer = ask(km, q, here=here)
+            answer = km.ask(q, here=here)
         except TsmError as exc:
             if not interactive:
                 raise

@@ -7,8 +7,10 @@
     tsm-kg route TSM FROM TO [--json]
     tsm-kg plot TSM -o map.png [--title TEXT] [--objects]
 
-TSM is a ``tsm.json`` or a build folder that holds one; FROM and TO are
-node ids or room labels (``room_8``, ``bedroom_2``, ``"Bedroom 2"``).
+TSM is a ``tsm.json``, a ``tsm.ttl`` or a build folder; FROM and TO are place
+words as ``tsm-ask`` reads them (``room_8``, ``bedroom_2``, ``"Bedroom 2"``,
+``"the second bedroom"``, ``garden``, ``kitchn``), by the one resolver of
+:mod:`tsm_kg.topology.names`.
 
 Examples
 --------
@@ -60,8 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "rooms on the way are crossed by their doors.",
     )
     p.add_argument("tsm", type=Path, metavar="TSM", help="tsm.json or a build folder holding one")
-    p.add_argument("source", metavar="FROM", help="node id or room label")
-    p.add_argument("target", metavar="TO", help="node id or room label")
+    p.add_argument("source", metavar="FROM", help="node id, room label or place words ('the second bedroom')")
+    p.add_argument("target", metavar="TO", help="node id, room label or place words ('garden')")
     p.add_argument("--json", action="store_true", help='print {"nodes": [...], "distance": m, "text": ...}')
     p.set_defaults(func=_route)
 

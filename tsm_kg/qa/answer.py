@@ -1,84 +1,94 @@
-"""Intent -> answer: a route search on the topological map, or a named SPARQL query on the knowledge graph.
+"""Intent -> answer: a route search on the topological map, or named SPARQL queries on the knowledge graph.
 
-:func:`ask` parses a question (:mod:`tsm_kg.qa.parse`), resolves its words
-against the map (:mod:`tsm_kg.qa.resolve`) and answers it:
+:class:`Answerer` holds what answering needs of one map (its place names,
+object labels, route index and sentence-model vectors), built once; each
+question then runs in a :class:`Session` of its own that logs the SPARQL
+that ran and the readings it made ("I took 'kitchn' as kitchen_1").
+:func:`ask` answers one question with a fresh answerer;
+``KnowledgeMap.ask`` keeps one per map.
 
 ========================  ====================================================
 intent                    how it is answered
 ========================  ====================================================
-route, distance           the search of :func:`tsm_kg.topology.routes.route`, indexed
-                          once per map (:mod:`tsm_kg.qa.routing`); no SPARQL
+route, distance           :class:`~tsm_kg.topology.routes.RouteIndex`; no SPARQL
 objects_on                ``objects_on_label``
 objects_in                ``objects_in`` (``relation`` with ``tsm:in`` when
                           the words name an object, not a room)
 relation                  ``relation`` (``near`` also asks ``next_to``,
-                          ``under`` also ``below`` and the reverse)
-where                     ``where`` (or the room itself, for a place word)
+                          ``under`` also ``below``); ``relation_of`` for "what
+                          is the book on"; ``relations_between`` for "how is
+                          the tv related to the tv stand"
+where                     ``where``; for a purpose ``rooms_with`` of what serves it
 rooms_with                ``rooms_with``
-count                     ``count_objects``, or ``count_rooms`` for rooms
-exists                    ``exists`` (ASK)
+count                     ``count_objects``, ``count_rooms``; the seats around
+                          a table by ``relation``
+exists                    ``exists`` (ASK), ``count_rooms``
 list_rooms                ``list_rooms``
 describe                  ``describe_room``, ``describe_relations``, ``adjacent``
 ========================  ====================================================
 
-User words never enter query text: they are resolved to labels and ids of
-the map first, and the store binds those as RDF terms. The text of the
-queries that ran is the answer's ``sparql``.
+An intent is one entry of :data:`HANDLERS`; adding one (a grammar rule, a
+query in ``queries/``, one function here) touches nothing else.
 
-The route path imports neither rdflib nor the knowledge-graph store, nor
-any embedding model: it needs only the parsed map, so ``tsm-ask`` answers a
-route question quickly from a cold start.
+User words never enter query text: they are resolved to labels and ids of
+the map first, and the store binds those as RDF terms. The route path
+imports neither the knowledge-graph store nor the sentence model.
 """
 
 from __future__ import annotations
 
-import copy
 import json
-import re
-from collections import Counter
+import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 from tsm_kg.errors import NoRouteError
-from tsm_kg.model import Route
-from tsm_kg.qa.parse import Intent, parse
-from tsm_kg.qa.resolve import ROOM_WORDS, ObjectIndex, PlaceIndex, PlaceMatch, key
+from tsm_kg.model import TSM, Route
+from tsm_kg.qa import phrase
+from tsm_kg.qa.lexicon import ANY_OBJECT, SEATS
+from tsm_kg.qa.parse import Intent
+from tsm_kg.qa.purpose import Affordance
+from tsm_kg.qa.resolve import ObjectIndex, ObjectMatch, PurposeMatch, Semantics
+from tsm_kg.topology.names import PlaceMatch, PlaceNames, key, natural
+from tsm_kg.topology.routes import RouteIndex
 
-#: Plain words for each relation predicate, for answer texts.
-PREDICATE_WORDS = {
-    "on": "on",
-    "in": "in",
-    "next_to": "next to",
-    "near": "near",
-    "under": "under",
-    "below": "below",
-    "above": "above",
-    "behind": "behind",
-    "in_front_of": "in front of",
-}
+__all__ = ["Answer", "Answerer", "HANDLERS", "MapSource", "MapStore", "NEAR_METRES", "Session", "ask"]
 
-#: The predicates asked for each predicate of a question: in plain words an
-#: object next to another is near it, and under is below.
+#: The predicates asked for each predicate of a question: an object next to another is near it, under is below.
 PREDICATE_QUERIES = {
     "near": ("near", "next_to"),
+    "next_to": ("next_to", "near"),
     "under": ("under", "below"),
     "below": ("below", "under"),
 }
 
-#: Words that mean any object ("how many objects are in the kitchen").
-OBJECT_WORDS = frozenset("object objects thing things item items furniture stuff everything".split())
-
 #: Predicates whose relation holds both ways (the ontology's symmetric properties).
 SYMMETRIC = frozenset({"next_to", "near"})
 
-EXAMPLES = (
-    "how do I get to bedroom_2",
-    "what is on the table",
-    "where is the tv",
-    "how many chairs are in dining_room_1",
-    "describe the kitchen",
-)
+#: Where a room's scene graph states no next-to relation for an object, objects whose centres are at most
+#: this far apart in the floor plane count as next to it (metres).
+NEAR_METRES = 1.0
+
+
+class MapStore(Protocol):
+    """The named queries answering needs (:class:`tsm_kg.kg.store.TsmStore` has them)."""
+
+    def select(self, query: str, *, maps: Sequence[str] | None = None, **bindings: Any) -> list[dict[str, Any]]: ...
+
+    def ask(self, query: str, *, maps: Sequence[str] | None = None, **bindings: Any) -> bool: ...
+
+    def query_text(self, name: str, *, maps: Sequence[str] | None = None, **bindings: Any) -> str: ...
+
+
+class MapSource(Protocol):
+    """What answering needs of a map: the model and, for all but routes, a store (built when first used)."""
+
+    @property
+    def tsm(self) -> TSM: ...
+
+    @property
+    def store(self) -> MapStore: ...
 
 
 @dataclass(frozen=True)
@@ -88,8 +98,10 @@ class Answer:
     ``results`` is JSON-ready: ``{"nodes", "distance"}`` for routes and
     distances, a list of ``{"object", "label", "room"}`` for object
     questions, a list of ``{"room", "label"}`` for room questions,
-    ``{"count"}``, ``{"exists"}``, a dict for ``describe``, and ``None``
-    where there is no answer (an unknown, ambiguous or unreachable place).
+    ``{"count"}``, ``{"exists"}``, a dict for ``describe``, an empty list
+    (or count 0, or exists false) for a thing the map lacks, and ``None``
+    where there is no answer (an ambiguous or unreachable place: the answer
+    then asks or says why).
     """
 
     question: str
@@ -113,107 +125,76 @@ class Answer:
         return json.dumps(self.to_dict(), ensure_ascii=False, allow_nan=False)
 
 
-# --------------------------------------------------------------------------- the per-map context
+# --------------------------------------------------------------------------- the per-map answerer
 
 
-class _Context:
-    """What answering needs of one knowledge map, built once per map."""
-
-    def __init__(self, km: Any) -> None:
-        self.km = km
-        self.tsm = km.tsm
-        self.places = PlaceIndex(self.tsm)
-        self.objects = ObjectIndex(self.tsm)
-        self.log: list[str] = []
-        # built on first need and shared by every session copy of this context
-        self.shared: dict[str, Any] = {}
-
-    @property
-    def store(self) -> Any:
-        return self.km.store
-
-    def route(self, source: str, target: str) -> Route:
-        """The shortest route between two node ids (a :class:`~tsm_kg.model.Route`), index built on first use."""
-        index = self.shared.get("routes")
-        if index is None:
-            from tsm_kg.qa.routing import RouteIndex
-
-            index = self.shared["routes"] = RouteIndex(self.tsm.topo)
-        return index.route(source, target)
-
-    def session(self) -> _Context:
-        """A copy sharing the indices, with its own log of the queries that ran."""
-        s = copy.copy(self)
-        s.log = []
-        return s
-
-    def _maps(self) -> tuple[str, ...]:
-        return (self.tsm.name,)
-
-    def select(self, name: str, **bindings: Any) -> list[dict[str, Any]]:
-        """Run a named SELECT with bindings (``None`` ones left unbound), logging its text."""
-        bound = {k: v for k, v in bindings.items() if v is not None}
-        self.log.append(self.store.query_text(name, maps=self._maps(), **bound))
-        return self.store.select(name, maps=self._maps(), **bound)
-
-    def ask_query(self, name: str, **bindings: Any) -> bool:
-        """Run a named ASK with bindings, logging its text."""
-        bound = {k: v for k, v in bindings.items() if v is not None}
-        self.log.append(self.store.query_text(name, maps=self._maps(), **bound))
-        return bool(self.store.ask(name, maps=self._maps(), **bound))
-
-    def text(self) -> str:
-        """The SPARQL that ran for this question: each distinct query text with its bound VALUES."""
-        return "\n\n".join(dict.fromkeys(self.log))
-
-    def room_label(self, node_id: str) -> str:
-        return self.places.label(node_id)
-
-    def named(self, node_id: str) -> str:
-        """``bedroom_2 (room_8)`` for a room, the id for a door."""
-        lbl = self.places.label(node_id)
-        return node_id if lbl == node_id else f"{lbl} ({node_id})"
-
-
-_CONTEXTS: dict[int, tuple[Any, _Context]] = {}
-
-
-def _context(km: Any) -> _Context:
-    hit = _CONTEXTS.get(id(km))
-    if hit is not None and hit[0] is km and hit[1].tsm is km.tsm:
-        return hit[1]
-    ctx = _Context(km)
-    if len(_CONTEXTS) >= 8:
-        _CONTEXTS.pop(next(iter(_CONTEXTS)))
-    _CONTEXTS[id(km)] = (km, ctx)
-    return ctx
-
-
-# --------------------------------------------------------------------------- entry point
-
-
-def resolve_here(km: Any, here: str | None) -> str | None:
-    """The room id that ``here`` names (id, label, unique category); :class:`UnknownNodeError` if none."""
-    if here is None:
-        return None
-    return _context(km).places.require(here, "current room")
-
-
-def ask(km: Any, question: str, here: str | None = None) -> Answer:
-    """Answer one question in plain words about the map of ``km``.
+class Answerer:
+    """Answers questions about one map; keep one per map to build its indices once.
 
     Parameters
     ----------
-    km : tsm_kg.api.KnowledgeMap
-        The map: ``km.tsm`` (a :class:`~tsm_kg.model.TSM`) and ``km.store``
-        (a :class:`~tsm_kg.kg.store.TsmStore`, used for every question but
-        routes and distances).
+    source : MapSource
+        The map (``source.tsm``) and its store (``source.store``, reached
+        only when a question needs SPARQL).
+    """
+
+    def __init__(self, source: MapSource) -> None:
+        self.source = source
+        self.tsm = source.tsm
+        self.names = PlaceNames(self.tsm)
+        self.semantics = Semantics()
+        self.objects = ObjectIndex(self.tsm, self.names, self.semantics)
+        self.routes = RouteIndex(self.tsm.topo)
+        self._summary: str | None = None
+        self._reader: Any = None
+
+    def resolve_here(self, here: str | None) -> str | None:
+        """The room id that ``here`` names; :class:`~tsm_kg.errors.UnknownNodeError` if none or several."""
+        if here is None:
+            return None
+        return self.names.require(here, role="current room", rooms_only=True)
+
+    def reader(self) -> Any:
+        """The :class:`tsm_kg.qa.fallback.Reader` of this map (the grammar, then the fallback), built once."""
+        if self._reader is None:
+            from tsm_kg.qa.bank import examples
+            from tsm_kg.qa.fallback import Reader
+
+            self._reader = Reader(self.names, self.objects, self.semantics, examples)
+        return self._reader
+
+    def understand(self, question: str) -> Intent:
+        """The intent of a question: the grammar, then the fallback of :mod:`tsm_kg.qa.fallback`."""
+        return self.reader().read(question)
+
+    def ask(self, question: str, here: str | None = None) -> Answer:
+        """Answer one question in plain words (see :func:`ask`)."""
+        here_id = self.resolve_here(here)
+        intent = self.understand(question)
+        session = Session(self, question, intent, here_id)
+        return HANDLERS[intent.name](session)
+
+    def summary(self) -> str:
+        """What the map knows, in a sentence, for answers that found nothing."""
+        if self._summary is None:
+            rooms = sorted(self.tsm.rooms.values(), key=lambda r: natural(r.id))
+            self._summary = phrase.summary([r.label for r in rooms], self.objects.labels)
+        return self._summary
+
+
+def ask(source: MapSource, question: str, here: str | None = None) -> Answer:
+    """Answer one question in plain words about the map of ``source``.
+
+    Parameters
+    ----------
+    source : MapSource
+        The map, e.g. a :class:`tsm_kg.api.KnowledgeMap`.
     question : str
         Any text; a question that cannot be understood gives intent
         ``"unknown"``, never an exception.
     here : str, optional
-        The current room (id, label or unique category), the meaning of
-        "here" and the start of a route with no "from".
+        The current room (id, label or a category with one room): what "here"
+        means, and the start of a route with no "from".
 
     Returns
     -------
@@ -224,14 +205,110 @@ def ask(km: Any, question: str, here: str | None = None) -> Answer:
     UnknownNodeError
         If ``here`` names no room of the map, or several.
     """
-    ctx = _context(km).session()
-    here_id = ctx.places.require(here, "current room") if here is not None else None
-    intent = parse(question)
-    handler = _HANDLERS[intent.name]
-    return handler(ctx, intent, here_id, question)
+    return Answerer(source).ask(question, here)
 
 
-# --------------------------------------------------------------------------- helpers
+# --------------------------------------------------------------------------- one question
+
+
+@dataclass
+class Session:
+    """One question being answered: its intent, the queries that ran and what was read loosely."""
+
+    answerer: Answerer
+    question: str
+    intent: Intent
+    here: str | None
+    log: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def tsm(self) -> TSM:
+        return self.answerer.tsm
+
+    @property
+    def names(self) -> PlaceNames:
+        return self.answerer.names
+
+    @property
+    def objects(self) -> ObjectIndex:
+        return self.answerer.objects
+
+    # ------------------------------------------------------------------ queries
+
+    def select(self, name: str, **bindings: Any) -> list[dict[str, Any]]:
+        """Run a named SELECT with bindings (``None`` ones left unbound), logging its text."""
+        bound = {k: v for k, v in bindings.items() if v is not None}
+        store = self.answerer.source.store
+        self.log.append(store.query_text(name, maps=(self.tsm.name,), **bound))
+        return store.select(name, maps=(self.tsm.name,), **bound)
+
+    def ask_query(self, name: str, **bindings: Any) -> bool:
+        """Run a named ASK with bindings, logging its text."""
+        bound = {k: v for k, v in bindings.items() if v is not None}
+        store = self.answerer.source.store
+        self.log.append(store.query_text(name, maps=(self.tsm.name,), **bound))
+        return bool(store.ask(name, maps=(self.tsm.name,), **bound))
+
+    def select_in(self, name: str, rooms: Sequence[str] | None, **bindings: Any) -> list[dict[str, Any]]:
+        """:meth:`select` once per room of ``rooms`` (``None``: once, for the whole map)."""
+        if rooms is None:
+            return self.select(name, **bindings)
+        return [row for r in rooms for row in self.select(name, **bindings, room=r)]
+
+    def sparql(self) -> str | None:
+        """The SPARQL that ran: each distinct query text with its bound VALUES, or ``None``."""
+        return "\n\n".join(dict.fromkeys(self.log)) or None
+
+    # ------------------------------------------------------------------ answers
+
+    def answer(self, text: str, results: Any, intent: str | None = None) -> Answer:
+        """The answer, with what was read loosely said first."""
+        notes = list(dict.fromkeys(self.notes))
+        if self.intent.via == "fallback" and self.intent.name != "unknown":
+            notes.insert(0, f"I read this as: {phrase.restate(self.intent)}.")
+        full = " ".join([*notes, text]) if notes else text
+        return Answer(self.question, intent or self.intent.name, full, self.sparql(), results)
+
+    def unknown(self, text: str) -> Answer:
+        """Intent ``unknown``: what was not understood, and what the map knows."""
+        return Answer(self.question, "unknown", f"{text} {self.answerer.summary()}", None, None)
+
+    # ------------------------------------------------------------------ words of the question
+
+    def place(self, words: str) -> PlaceMatch:
+        """Resolve place words, noting a loose reading (typo, ordinal, "the other")."""
+        m = self.names.resolve(words, self.here)
+        if m.status == "found" and m.how in ("typo", "ordinal", "other"):
+            self.notes.append(phrase.took(words, self.names.label(m.node or "")))
+        elif m.how == "typo" and m.took:
+            self.notes.append(phrase.took(words, m.took))
+        return m
+
+    def thing(self, words: str, *, similarity: bool = True) -> ObjectMatch:
+        """Resolve object words, noting a loose reading (typo, meaning, room modifier)."""
+        m = self.objects.resolve(words, self.here, similarity=similarity)
+        if m.found and m.how in ("typo", "similar"):
+            self.notes.append(phrase.took(words, phrase.word(m.label or "")))
+        elif m.found and m.how == "modifier" and m.rooms is not None:
+            where = phrase.join([self.names.label(r) for r in m.rooms], "or")
+            self.notes.append(phrase.took(words, f"the {phrase.word(m.label or '')} in {where}"))
+        return m
+
+    def purpose(self, words: str, *, similarity: bool = True) -> PurposeMatch | None:
+        m = self.objects.purpose_match(words, similarity=similarity)
+        if m is not None and m.how == "similar":
+            self.notes.append(phrase.took(words, m.affordance.purpose))
+        return m
+
+    def named(self, node_id: str) -> str:
+        return self.names.named(node_id)
+
+    def label(self, node_id: str) -> str:
+        return self.names.label(node_id)
+
+
+# --------------------------------------------------------------------------- shared steps
 
 
 def _node_id(term: Any) -> str:
@@ -244,32 +321,6 @@ def _value(term: Any) -> Any:
     return getattr(term, "value", term)
 
 
-def _plural(label: str, n: int) -> str:
-    word = key(label) or label
-    if n == 1:
-        return word
-    if word.endswith(("s", "x", "ch", "sh")):
-        return word + "es"
-    if word.endswith("y") and word[-2:-1] not in "aeiou":
-        return word[:-1] + "ies"
-    return word + "s"
-
-
-def _counted(labels: Iterable[str]) -> str:
-    """``"2 chairs, table"`` in first-seen order."""
-    counts = Counter(labels)
-    parts = [(_plural(lbl, n) if n == 1 else f"{n} {_plural(lbl, n)}") for lbl, n in counts.items()]
-    return _join(parts)
-
-
-def _join(parts: Sequence[str], conjunction: str = "and") -> str:
-    if not parts:
-        return ""
-    if len(parts) == 1:
-        return parts[0]
-    return ", ".join(parts[:-1]) + f" {conjunction} " + parts[-1]
-
-
 def _object_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, str]]:
     seen: dict[str, dict[str, str]] = {}
     for row in rows:
@@ -279,123 +330,142 @@ def _object_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, str]]:
     return list(seen.values())
 
 
-def _by_room(ctx: _Context, objects: list[dict[str, str]]) -> str:
+def _room_list(s: Session, ids: Iterable[str]) -> list[dict[str, str]]:
+    return [{"room": r, "label": s.label(r)} for r in dict.fromkeys(ids)]
+
+
+def _by_room(s: Session, objects: list[dict[str, str]]) -> str:
     """``"2 chairs and table in dining_room_1; cup in kitchen_1"``."""
     rooms: dict[str, list[str]] = {}
     for o in objects:
         rooms.setdefault(o["room"], []).append(o["label"])
-    return "; ".join(f"{_counted(labels)} in {ctx.room_label(r)}" for r, labels in rooms.items())
+    return "; ".join(f"{phrase.counted(labels)} in {s.label(r)}" for r, labels in rooms.items())
 
 
-def _room_list(ctx: _Context, ids: Iterable[str]) -> list[dict[str, str]]:
-    return [{"room": r, "label": ctx.room_label(r)} for r in dict.fromkeys(ids)]
+def _listed(s: Session, objects: list[dict[str, str]], rooms: Sequence[str] | None) -> str:
+    return phrase.counted(o["label"] for o in objects) if rooms is not None and len(rooms) == 1 else _by_room(s, objects)
 
 
-def _natural(node_id: str) -> tuple[Any, ...]:
-    return tuple(int(p) if p.isdigit() else p for p in re.split(r"(\d+)", node_id))
+def _in_rooms(s: Session, rooms: Sequence[str] | None) -> str:
+    return f" in {phrase.join([s.label(r) for r in rooms], 'or')}" if rooms else ""
 
 
-def _unknown(question: str, answer: str) -> Answer:
-    return Answer(question, "unknown", answer, None, None)
-
-
-def _known_summary(ctx: _Context) -> str:
-    if "summary" not in ctx.shared:
-        ctx.shared["summary"] = _summary_text(ctx)
-    return ctx.shared["summary"]
-
-
-def _summary_text(ctx: _Context) -> str:
-    rooms = sorted(ctx.tsm.rooms.values(), key=lambda r: _natural(r.id))
-    room_text = ", ".join(r.label for r in rooms[:12]) + (" and more" if len(rooms) > 12 else "")
-    labels = sorted(ctx.objects.labels)
-    label_text = ", ".join(labels[:15]) + (" and more" if len(labels) > 15 else "")
-    text = f"The map knows {len(rooms)} rooms ({room_text})"
-    if labels:
-        text += f" and objects such as {label_text}"
-    return text + "."
-
-
-def _place_failure(ctx: _Context, intent: Intent, question: str, m: PlaceMatch) -> Answer:
-    """The answer for place words that do not name one room."""
+def _place_failure(s: Session, m: PlaceMatch) -> Answer:
+    """The answer for place words that do not name one room: ask, say there is none, or say not understood."""
     if m.status == "ambiguous":
-        options = _join([ctx.named(c) for c in m.candidates], "or")
-        return Answer(question, intent.name, f"Which {m.words} do you mean: {options}?", None, None)
+        return s.answer(phrase.which_one(m.words, [s.named(c) for c in m.candidates]), None)
     if m.status == "no_here":
-        return Answer(
-            question,
-            intent.name,
-            "I do not know where you are: say where from (\"from kitchen_1\"), "
-            "or give the current room (tsm-ask --here ROOM, or here= in Python).",
-            None,
-            None,
-        )
+        return s.answer(phrase.NO_HERE, None)
     if m.status == "map":
-        return Answer(question, intent.name, f"{m.words!r} is the whole map; name one room.", None, None)
-    hint = f" Nearest room labels: {', '.join(m.nearest)}." if m.nearest else ""
-    return _unknown(question, f"I do not know a place called {m.words!r}.{hint} {_known_summary(ctx)}")
+        return s.answer(f"{m.words!r} is the whole map; name one room.", None)
+    if m.status == "absent":
+        return s.answer(phrase.no_such_place(m.category or m.words), _empty(s.intent.name))
+    return s.unknown(phrase.unknown_place(m.words, m.nearest, m.reason))
 
 
-def _object_failure(ctx: _Context, question: str, words: str, nearest: Sequence[str]) -> Answer:
-    hint = f" Nearest labels: {', '.join(nearest)}." if nearest else ""
-    return _unknown(question, f"I do not know any object called {words!r} in this map.{hint} {_known_summary(ctx)}")
+def _empty(intent: str) -> Any:
+    """The results of a question about something the map lacks: empty, of the intent's own shape."""
+    return {"count": {"count": 0}, "exists": {"exists": False}}.get(intent, [] if intent not in (
+        "route", "distance", "describe") else None)
 
 
-def _room_of(ctx: _Context, intent: Intent, words: str | None, here: str | None, question: str) -> str | Answer | None:
-    """Resolve an optional room restriction: the id, ``None`` for none / the whole map, or a failure Answer."""
+def _rooms_of(s: Session, words: str | None) -> tuple[str, ...] | None | Answer:
+    """A room restriction from place words: room ids, ``None`` for the whole map, or a failure Answer.
+
+    A category with several rooms restricts to all of them ("in the bedroom" asks of every bedroom).
+    """
     if words is None:
         return None
-    m = ctx.places.resolve(words, here)
-    if m.status == "found":
-        return m.node
+    m = s.place(words)
+    if m.status == "found" and m.node is not None:
+        if m.node not in s.tsm.rooms:
+            return s.unknown(f"{m.node} is a door; doors hold no objects.")
+        return (m.node,)
     if m.status == "map":
         return None
-    return _place_failure(ctx, intent, question, m)
+    if m.status == "ambiguous" and m.category is not None:
+        return m.candidates
+    return _place_failure(s, m)
 
 
-def _in_room_text(ctx: _Context, room: str | None) -> str:
-    return f" in {ctx.room_label(room)}" if room else ""
+def _restrict(a: tuple[str, ...] | None, b: tuple[str, ...] | None) -> tuple[str, ...] | None:
+    if a is None:
+        return b
+    if b is None:
+        return a
+    return tuple(r for r in a if r in b)
+
+
+def _object_failure(s: Session, m: ObjectMatch) -> Answer:
+    """The answer for object words that name no label: the map lacks it (intent kept), or not understood."""
+    if m.status == "absent":
+        if m.place is not None:
+            return s.answer(phrase.no_such_place(m.place.category or m.place.words), _empty(s.intent.name))
+        return s.answer(phrase.no_such_object(m.words, m.suggest), _empty(s.intent.name))
+    hint = phrase.did_you_mean(m.suggest)
+    return s.unknown(f"I do not know any object called {m.words!r} in this map.{hint}")
+
+
+def _split_place(s: Session, words: str) -> tuple[str, str | None]:
+    """Purpose words with a trailing place taken off: ``"cook outside"`` -> ``("cook", "outside")``."""
+    parts = key(words).split()
+    for i in range(len(parts) - 1, 0, -1):
+        tail = " ".join(parts[i:])
+        m = s.names.resolve(tail, s.here)
+        if m.status in ("found", "ambiguous", "absent") and m.how != "typo":
+            head = parts[:i]
+            while head and head[-1] in ("in", "at", "on", "inside", "around", "near"):
+                head = head[:-1]
+            if head:
+                return " ".join(head), tail
+    return words, None
+
+
+def _serving_rooms(s: Session, a: Affordance, rooms: tuple[str, ...] | None, *, sparql: bool = True) -> list[str]:
+    """The rooms where something serves the affordance (restricted to ``rooms``), in the map's order."""
+    found: list[str] = []
+    labels = [lbl for lbl in s.objects.labels if lbl in a.labels or key(lbl) in a.labels]
+    for lbl in labels:
+        if sparql:
+            ids = [_node_id(r["room"]) for r in s.select("rooms_with", label=lbl)]
+        else:
+            ids = [r.id for r in s.tsm.rooms.values() if any(o.label == lbl for o in r.scene_graph.objects)]
+        found += [r for r in ids if not a.within or key(s.tsm.rooms[r].category) in a.within]
+    for cat in a.rooms:
+        found += list(s.names.rooms_of_category(cat))
+    found = list(dict.fromkeys(found))
+    if rooms is not None:
+        found = [r for r in found if r in rooms]
+    return sorted(found, key=lambda r: natural(r))
+
+
+def _servers(s: Session, a: Affordance, room: str) -> list[str]:
+    """The labels in ``room`` that serve ``a`` (for saying why a room serves it)."""
+    have = {o.label for o in s.tsm.rooms[room].scene_graph.objects}
+    return [lbl for lbl in have if lbl in a.labels or key(lbl) in a.labels or key(lbl) in a.also]
+
+
+def _purpose_of(s: Session, words: str | None, *, similarity: bool = True) -> tuple[PurposeMatch | None, str | None]:
+    """The purpose said and a place said with it (``"sit outside"``)."""
+    if words is None:
+        return None, None
+    head, place = _split_place(s, words)
+    m = s.purpose(head, similarity=similarity)
+    return m, place
+
+
+def _no_purpose(s: Session, words: str) -> Answer:
+    return s.answer(f"I know of nothing in this map for {phrase.quoted(words)}.", _empty(s.intent.name))
 
 
 # --------------------------------------------------------------------------- route and distance
 
 
-def _endpoints(ctx: _Context, intent: Intent, here: str | None, question: str) -> tuple[str, str] | Answer:
-    assert intent.target is not None
-    target = ctx.places.resolve(intent.target, here)
-    if target.status != "found":
-        via_object = _object_room(ctx, intent.target, here, intent.source)
-        if via_object is None:
-            return _place_failure(ctx, intent, question, target)
-        target = PlaceMatch(intent.target, "found", node=via_object)
-    source = ctx.places.resolve(intent.source or "here", here)
-    if source.status != "found":
-        return _place_failure(ctx, intent, question, source)
-    assert source.node is not None and target.node is not None
-    return source.node, target.node
-
-
-def _object_room(ctx: _Context, words: str, here: str | None, source_words: str | None) -> str | None:
-    """The room of an object named as a destination ("take me to the fridge"), no embedding.
-
-    With several such rooms, the one with the shortest route from the start wins.
-    """
-    match = ctx.objects.resolve(words, similarity=False)
-    if match.label is None:
-        return None
-    rooms = sorted(
-        {r.id for r in ctx.tsm.rooms.values() for o in r.scene_graph.objects if o.label == match.label},
-        key=_natural,
-    )
-    if len(rooms) <= 1:
-        return rooms[0] if rooms else None
-    start = ctx.places.resolve(source_words or "here", here)
-    if start.status != "found":
-        return None
+def _nearest_of(s: Session, source: str, rooms: Sequence[str]) -> str | None:
     best: tuple[float, str] | None = None
     for r in rooms:
         try:
-            d = ctx.route(start.node, r).distance
+            d = s.answerer.routes.route(source, r).distance
         except NoRouteError:
             continue
         if best is None or d < best[0]:
@@ -403,282 +473,526 @@ def _object_room(ctx: _Context, words: str, here: str | None, source_words: str 
     return None if best is None else best[1]
 
 
-def _route_or_failure(ctx: _Context, intent: Intent, here: str | None, question: str) -> Any:
-    ends = _endpoints(ctx, intent, here, question)
-    if isinstance(ends, Answer):
-        return ends
-    source, target = ends
+def _source(s: Session) -> str | Answer:
+    m = s.place(s.intent.source or "here")
+    if m.status == "found" and m.node is not None:
+        return m.node
+    return _place_failure(s, m)
+
+
+def _target(s: Session, source: str | Answer) -> str | Answer:
+    """The destination: a place, or the nearest room holding an object or serving a purpose."""
+    intent = s.intent
+    if intent.target is None:
+        pm, _ = _purpose_of(s, intent.purpose, similarity=False)
+        if pm is None:
+            return _no_purpose(s, intent.purpose or "")
+        if isinstance(source, Answer):
+            return source
+        rooms = _serving_rooms(s, pm.affordance, None, sparql=False)
+        if not rooms:
+            return s.answer(f"I know of no place to {pm.affordance.purpose} in this map.", None)
+        best = _nearest_of(s, source, rooms)
+        if best is None:
+            return s.answer(f"No route leads from {s.named(source)} to a place to {pm.affordance.purpose}.", None)
+        return best
+    place = s.place(intent.target)
+    if place.status == "found" and place.node is not None:
+        return place.node
+    if place.status != "unknown":
+        return _place_failure(s, place)
+    thing = s.thing(intent.target, similarity=False)  # routes never load the sentence model
+    if not thing.found:
+        return _object_failure(s, thing) if thing.status == "absent" else _place_failure(s, place)
+    rooms = sorted({r.id for r in s.tsm.rooms.values() for o in r.scene_graph.objects if o.label == thing.label},
+                   key=natural)
+    if thing.rooms is not None:
+        rooms = [r for r in rooms if r in thing.rooms]
+    if not rooms:
+        return s.answer(phrase.no_such_object(thing.label or thing.words), None)
+    if len(rooms) == 1:
+        return rooms[0]
+    if isinstance(source, Answer):
+        return source
+    return _nearest_of(s, source, rooms) or rooms[0]
+
+
+def _route(s: Session) -> Route | Answer:
+    source = _source(s)
+    target = _target(s, source)
+    if isinstance(target, Answer):
+        return target
+    if isinstance(source, Answer):
+        return source
     try:
-        return ctx.route(source, target)
+        return s.answerer.routes.route(source, target)
     except NoRouteError:
-        return Answer(
-            question, intent.name, f"There is no route from {ctx.named(source)} to {ctx.named(target)}.", None, None
-        )
+        return s.answer(f"There is no route from {s.named(source)} to {s.named(target)}.", None)
 
 
-def _route_results(r: Any) -> dict[str, Any]:
+def _route_results(r: Route) -> dict[str, Any]:
     return {"nodes": list(r.nodes), "distance": r.distance}
 
 
-def _answer_route(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
-    r = _route_or_failure(ctx, intent, here, question)
+def answer_route(s: Session) -> Answer:
+    r = _route(s)
     if isinstance(r, Answer):
         return r
     if len(r.nodes) <= 1:
-        text = f"You are already in {ctx.named(r.nodes[0])}." if r.nodes else r.text
+        text = f"You are already in {s.named(r.nodes[0])}." if r.nodes else r.text
     else:
         text = f"{r.text} ({r.distance:.1f} m)."
-    return Answer(question, "route", text, None, _route_results(r))
+    return s.answer(text, _route_results(r))
 
 
-def _answer_distance(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
-    r = _route_or_failure(ctx, intent, here, question)
+def answer_distance(s: Session) -> Answer:
+    r = _route(s)
     if isinstance(r, Answer):
         return r
-    source, target = ctx.room_label(r.nodes[0]), ctx.room_label(r.nodes[-1])
+    source, target = s.label(r.nodes[0]), s.label(r.nodes[-1])
     if len(r.nodes) <= 1:
         text = f"0 m: that is where you are ({source})."
     else:
         text = f"{target} is {r.distance:.1f} m from {source} along the route: {r.text}."
-    return Answer(question, "distance", text, None, _route_results(r))
+    return s.answer(text, _route_results(r))
 
 
 # --------------------------------------------------------------------------- object questions
 
 
-def _object_label(ctx: _Context, words: str | None) -> tuple[str | None, tuple[str, ...]]:
+def _thing_in(s: Session, words: str | None, room_words: str | None) -> tuple[ObjectMatch, tuple[str, ...] | None] | Answer:
+    """Object words with an optional room restriction, both resolved; or the failure Answer."""
     assert words is not None
-    m = ctx.objects.resolve(words)
-    return m.label, m.nearest
+    m = s.thing(words)
+    if not m.found:
+        return _object_failure(s, m)
+    rooms = _rooms_of(s, room_words)
+    if isinstance(rooms, Answer):
+        return rooms
+    return m, _restrict(m.rooms, rooms)
 
 
-def _answer_objects_on(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
-    label, nearest = _object_label(ctx, intent.object)
-    if label is None:
-        return _object_failure(ctx, question, intent.object or "", nearest)
-    room = _room_of(ctx, intent, intent.room, here, question)
-    if isinstance(room, Answer):
-        return room
-    rows = _object_rows(ctx.select("objects_on_label", targetLabel=label, room=room))
-    where = _in_room_text(ctx, room)
+def answer_objects_on(s: Session) -> Answer:
+    got = _thing_in(s, s.intent.object, s.intent.room)
+    if isinstance(got, Answer):
+        return got
+    m, rooms = got
+    assert m.label is not None
+    rows = _object_rows(s.select_in("objects_on_label", rooms, targetLabel=m.label))
+    where = _in_rooms(s, rooms)
     if not rows:
-        text = f"Nothing is on the {key(label)}{where}."
-    else:
-        listed = _counted(o["label"] for o in rows) if room else _by_room(ctx, rows)
-        text = f"On the {key(label)}{where}: {listed}."
-    return Answer(question, "objects_on", text, ctx.text(), rows)
+        return s.answer(f"Nothing is on the {phrase.word(m.label)}{where}.", rows)
+    return s.answer(f"On the {phrase.word(m.label)}{where}: {_listed(s, rows, rooms)}.", rows)
 
 
-def _answer_objects_in(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
-    assert intent.room is not None
-    m = ctx.places.resolve(intent.room, here)
-    if m.status != "found":
-        label = ctx.objects.resolve(intent.room, similarity=False).label if m.status == "unknown" else None
-        if label is not None:  # "what is in the fridge": the in relation
-            return _relation_answer(ctx, "objects_in", "in", label, None, question)
-        if m.status == "map":
-            rooms = sorted(ctx.tsm.rooms, key=_natural)
-            rows = [row for r in rooms for row in _object_rows(ctx.select("objects_in", room=r))]
-            text = f"The map holds {len(rows)} objects: {_by_room(ctx, rows)}." if rows else "The map holds no objects."
-            return Answer(question, "objects_in", text, ctx.text(), rows)
-        return _place_failure(ctx, intent, question, m)
-    assert m.node is not None
-    if m.node not in ctx.tsm.rooms:
-        return _unknown(question, f"{m.node} is a door; doors hold no objects. {_known_summary(ctx)}")
-    rows = _object_rows(ctx.select("objects_in", room=m.node))
-    name = ctx.named(m.node)
-    text = f"In {name}: {_counted(o['label'] for o in rows)}." if rows else f"I know of no objects in {name}."
-    return Answer(question, "objects_in", text, ctx.text(), rows)
+def answer_objects_in(s: Session) -> Answer:
+    words = s.intent.room
+    assert words is not None
+    m = s.place(words)
+    if m.status == "unknown":
+        thing = s.thing(words, similarity=False)
+        if thing.found and thing.label is not None:  # "what is in the fridge": the in relation
+            return _relation(s, "in", thing.label, thing.rooms)
+    if m.status == "map":
+        rows = [row for r in sorted(s.tsm.rooms, key=natural) for row in _object_rows(s.select("objects_in", room=r))]
+        text = f"The map holds {len(rows)} objects: {_by_room(s, rows)}." if rows else "The map holds no objects."
+        return s.answer(text, rows)
+    if m.status != "found" or m.node is None:
+        return _place_failure(s, m)
+    if m.node not in s.tsm.rooms:
+        return s.unknown(f"{m.node} is a door; doors hold no objects.")
+    rows = _object_rows(s.select("objects_in", room=m.node))
+    name = s.named(m.node)
+    text = f"In {name}: {phrase.counted(o['label'] for o in rows)}." if rows else f"I know of no objects in {name}."
+    return s.answer(text, rows)
 
 
-def _relation_answer(
-    ctx: _Context, intent_name: str, predicate: str, label: str, room: str | None, question: str
-) -> Answer:
+def _near_by_position(s: Session, label: str, rooms: Sequence[str] | None) -> list[dict[str, str]]:
+    """Objects within :data:`NEAR_METRES` of an object labelled ``label``, in rooms whose scene graph states
+    no next-to relation for it (positions within one room share a frame)."""
+    out: list[dict[str, str]] = []
+    for room in s.tsm.rooms.values():
+        if rooms is not None and room.id not in rooms:
+            continue
+        sg = room.scene_graph
+        anchors = [o for o in sg.objects if o.label == label]
+        stated = {r.subject for r in sg.relations if r.predicate in SYMMETRIC} | {
+            r.object for r in sg.relations if r.predicate in SYMMETRIC}
+        for a in anchors:
+            if a.id in stated:
+                continue
+            for o in sg.objects:
+                if o.id != a.id and math.dist(o.position[:2], a.position[:2]) <= NEAR_METRES:
+                    out.append({"object": o.id, "label": o.label, "room": room.id})
+    return list({o["object"]: o for o in out}.values())
+
+
+def _relation(s: Session, predicate: str, label: str, rooms: Sequence[str] | None) -> Answer:
     rows: list[dict[str, Any]] = []
     for p in PREDICATE_QUERIES.get(predicate, (predicate,)):
-        rows.extend(ctx.select("relation", predicate=p, targetLabel=label, room=room))
+        rows.extend(s.select_in("relation", rooms, predicate=p, targetLabel=label))
     objects = _object_rows(rows)
-    words = PREDICATE_WORDS.get(predicate, predicate.replace("_", " "))
-    where = _in_room_text(ctx, room)
+    words = phrase.predicate_words(predicate)
+    where = _in_rooms(s, rooms)
     if objects:
-        listed = _counted(o["label"] for o in objects) if room else _by_room(ctx, objects)
-        text = f"{words.capitalize()} the {key(label)}{where}: {listed}."
-    else:
-        text = f"I know of nothing {words} the {key(label)}{where}."
-    return Answer(question, intent_name, text, ctx.text(), objects)
+        return s.answer(f"{words.capitalize()} the {phrase.word(label)}{where}: {_listed(s, objects, rooms)}.", objects)
+    if predicate in SYMMETRIC:
+        objects = _near_by_position(s, label, rooms)
+        if objects:
+            text = (f"No relation is recorded, but by position (within {NEAR_METRES:g} m) {words} the "
+                    f"{phrase.word(label)}{where}: {_listed(s, objects, rooms)}.")
+            return s.answer(text, objects)
+    return s.answer(f"I know of nothing {words} the {phrase.word(label)}{where}.", objects)
 
 
-def _answer_relation(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
-    label, nearest = _object_label(ctx, intent.object)
-    if label is None:
-        return _object_failure(ctx, question, intent.object or "", nearest)
-    room = _room_of(ctx, intent, intent.room, here, question)
-    if isinstance(room, Answer):
-        return room
-    assert intent.predicate is not None
-    return _relation_answer(ctx, "relation", intent.predicate, label, room, question)
+def _relation_of(s: Session, predicate: str, subject: ObjectMatch, rooms: Sequence[str] | None) -> Answer:
+    """"What is the book on": what objects labelled like the subject stand in the relation to."""
+    assert subject.label is not None
+    rows: list[dict[str, Any]] = []
+    for p in PREDICATE_QUERIES.get(predicate, (predicate,)):
+        rows.extend(s.select_in("relation_of", rooms, predicate=p, subjectLabel=subject.label))
+    objects = _object_rows(rows)
+    words = phrase.predicate_words(predicate)
+    name = phrase.word(subject.label)
+    if not objects:
+        return s.answer(f"I know of nothing the {name} is {words}{_in_rooms(s, rooms)}.", objects)
+    return s.answer(f"The {name} is {words}: {_listed(s, objects, rooms)}.", objects)
 
 
-def _answer_where(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
+def _relations_between(s: Session, subject: ObjectMatch, obj: ObjectMatch, rooms: Sequence[str] | None) -> Answer:
+    """"How is the tv related to the tv stand": the stated relations between the two, either way round."""
+    assert subject.label is not None and obj.label is not None
+    said: list[str] = []
+    objects: list[dict[str, str]] = []
+    for a, b in ((subject.label, obj.label), (obj.label, subject.label)):
+        for row in s.select_in("relations_between", rooms, subjectLabel=a, objectLabel=b):
+            room = _node_id(row["room"])
+            pred = str(_value(row["predicate"]))
+            said.append(f"the {phrase.word(a)} is {phrase.predicate_words(pred)} the {phrase.word(b)} in {s.label(room)}")
+            sid = _node_id(row["subject"] if a == subject.label else row["object"])
+            objects.append({"object": sid, "label": subject.label, "room": room})
+    objects = list({o["object"]: o for o in objects}.values())
+    if not said:
+        text = f"I know of no relation between the {phrase.word(subject.label)} and the {phrase.word(obj.label)}."
+        return s.answer(text, [])
+    said = list(dict.fromkeys(said))
+    return s.answer(phrase.join(said, "and").capitalize() + ".", objects)
+
+
+def answer_relation(s: Session) -> Answer:
+    intent = s.intent
+    rooms = _rooms_of(s, intent.room)
+    if isinstance(rooms, Answer):
+        return rooms
+    if intent.subject is not None:
+        subject = s.thing(intent.subject)
+        if not subject.found:
+            return _object_failure(s, subject)
+        rooms = _restrict(subject.rooms, rooms)
+        if intent.object is None:
+            return _relation_of(s, intent.predicate or "on", subject, rooms)
+        obj = s.thing(intent.object)
+        if not obj.found:
+            return _object_failure(s, obj)
+        return _relations_between(s, subject, obj, _restrict(obj.rooms, rooms))
+    assert intent.object is not None and intent.predicate is not None
+    m = s.thing(intent.object)
+    if not m.found:
+        return _object_failure(s, m)
+    assert m.label is not None
+    return _relation(s, intent.predicate, m.label, _restrict(m.rooms, rooms))
+
+
+def _purpose_rooms(s: Session, pm: PurposeMatch, place_words: str | None) -> Answer:
+    """``where`` and ``rooms_with`` for a purpose: the rooms where something serves it."""
+    rooms = _rooms_of(s, place_words)
+    if isinstance(rooms, Answer):
+        return rooms
+    a = pm.affordance
+    found = _serving_rooms(s, a, rooms)
+    listed = _room_list(s, found)
+    if not found:
+        return s.answer(f"I know of no place to {a.purpose}{_in_rooms(s, rooms)} in this map.", listed)
+    parts = []
+    for r in found:
+        servers = _servers(s, a, r)
+        parts.append(phrase.join([f"the {phrase.word(x)}" for x in servers]) + f" in {s.named(r)}" if servers
+                     else f"{s.named(r)} itself")
+    return s.answer(f"To {a.purpose}: {phrase.join(parts, 'or')}.", listed)
+
+
+def _purpose_answer(s: Session) -> Answer:
+    """``where`` and ``rooms_with`` for the purpose of the intent, in the rooms it names."""
+    intent = s.intent
+    assert intent.purpose is not None
+    pm, place = _purpose_of(s, intent.purpose)
+    if pm is None:
+        return _no_purpose(s, intent.purpose)
+    return _purpose_rooms(s, pm, place or intent.room)
+
+
+def answer_where(s: Session) -> Answer:
+    intent = s.intent
+    if intent.purpose is not None:
+        return _purpose_answer(s)
     assert intent.object is not None
-    m = ctx.objects.resolve(intent.object, similarity=False)
-    if m.label is None:
-        place = ctx.places.resolve(intent.object, here)
+    m = s.objects.resolve(intent.object, s.here, similarity=False)
+    if not m.found:
+        place = s.names.resolve(intent.object, s.here)
         if place.status == "found" and place.node is not None:
+            s.place(intent.object)
             said = "You are in" if key(intent.object) == "here" else "That is"
-            return Answer(
-                question, "where", f"{said} {ctx.named(place.node)}.", None, _room_list(ctx, [place.node])
-            )
+            return s.answer(f"{said} {s.named(place.node)}.", _room_list(s, [place.node]))
         if place.status == "no_here":
-            return _place_failure(ctx, intent, question, place)
+            return _place_failure(s, place)
         if place.status == "ambiguous":
-            text = f"There are {len(place.candidates)} of them: {_join([ctx.named(c) for c in place.candidates])}."
-            return Answer(question, "where", text, None, _room_list(ctx, place.candidates))
-        m = ctx.objects.resolve(intent.object)
-        if m.label is None:
-            return _object_failure(ctx, question, intent.object, m.nearest)
-    rows = ctx.select("where", label=m.label)
-    rooms = _room_list(ctx, (_node_id(r["room"]) for r in rows))
-    word = key(m.label)
+            text = f"There are {len(place.candidates)} of them: {phrase.join([s.named(c) for c in place.candidates])}."
+            return s.answer(text, _room_list(s, place.candidates))
+        if place.status == "absent":
+            return _place_failure(s, place)
+    m = s.thing(intent.object)
+    if not m.found:
+        if m.status == "unknown":
+            pm = s.purpose(intent.object)
+            if pm is not None:
+                return _purpose_rooms(s, pm, None)
+        return _object_failure(s, m)
+    assert m.label is not None
+    rows = [r for r in s.select("where", label=m.label) if m.rooms is None or _node_id(r["room"]) in m.rooms]
+    rooms = _room_list(s, (_node_id(r["room"]) for r in rows))
+    name = phrase.word(m.label)
     if not rooms:
-        text = f"I know of no {word} in this map."
-    else:
-        verb = "is" if len(rows) == 1 else "are"
-        subject = f"The {word}" if len(rows) == 1 else f"The {len(rows)} {_plural(m.label, len(rows))}"
-        text = f"{subject} {verb} in {_join([ctx.named(r['room']) for r in rooms])}."
-    return Answer(question, "where", text, ctx.text(), rooms)
+        return s.answer(f"I know of no {name}{_in_rooms(s, m.rooms)} in this map.", rooms)
+    subject = f"The {name}" if len(rows) == 1 else f"The {len(rows)} {phrase.plural(m.label, len(rows))}"
+    return s.answer(f"{subject} {phrase.be(len(rows))} in {phrase.join([s.named(r['room']) for r in rooms])}.", rooms)
 
 
-def _answer_rooms_with(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
-    label, nearest = _object_label(ctx, intent.object)
-    if label is None:
-        return _object_failure(ctx, question, intent.object or "", nearest)
-    rows = ctx.select("rooms_with", label=label)
-    rooms = _room_list(ctx, (_node_id(r["room"]) for r in rows))
-    word = key(label)
-    if rooms:
-        text = f"Rooms with a {word}: {_join([ctx.named(r['room']) for r in rooms])}."
-    else:
-        text = f"No room has a {word}."
-    return Answer(question, "rooms_with", text, ctx.text(), rooms)
+def answer_rooms_with(s: Session) -> Answer:
+    intent = s.intent
+    if intent.purpose is not None:
+        return _purpose_answer(s)
+    assert intent.object is not None
+    m = s.thing(intent.object)
+    if not m.found:
+        if m.status == "unknown":
+            pm = s.purpose(intent.object)
+            if pm is not None:
+                return _purpose_rooms(s, pm, None)
+        return _object_failure(s, m)
+    assert m.label is not None
+    rows = [r for r in s.select("rooms_with", label=m.label) if m.rooms is None or _node_id(r["room"]) in m.rooms]
+    rooms = _room_list(s, (_node_id(r["room"]) for r in rows))
+    name = phrase.word(m.label)
+    if not rooms:
+        return s.answer(f"No room has a {name}.", rooms)
+    return s.answer(f"Rooms with a {name}: {phrase.join([s.named(r['room']) for r in rooms])}.", rooms)
 
 
-def _category_literal(ctx: _Context, category_key: str) -> str:
+def _category_literal(s: Session, category_key: str) -> str:
     """The category string the map itself uses (``living_room``) for a category key (``living room``)."""
-    room = ctx.tsm.rooms[ctx.places.rooms_of_category(category_key)[0]]
-    return room.category
+    return s.tsm.rooms[s.names.rooms_of_category(category_key)[0]].category
 
 
-def _answer_count(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
+def _count_rooms(s: Session, category_key: str | None) -> int:
+    cat = _category_literal(s, category_key) if category_key is not None else None
+    return int(_value(s.select("count_rooms", category=cat)[0]["count"]))
+
+
+def _count_labels(s: Session, labels: Iterable[str], rooms: Sequence[str] | None) -> int:
+    return sum(int(_value(row["count"])) for lbl in labels for row in s.select_in("count_objects", rooms, label=lbl))
+
+
+def _seats_at(s: Session, a: Affordance, anchor: ObjectMatch, rooms: Sequence[str] | None) -> Answer:
+    """"How many people can sit at the table": the seats next to the table(s), by relation or else by position."""
+    assert anchor.label is not None
+    rows: list[dict[str, Any]] = []
+    for p in PREDICATE_QUERIES["next_to"]:
+        rows.extend(s.select_in("relation", rooms, predicate=p, targetLabel=anchor.label))
+    near = _object_rows(rows) or _near_by_position(s, anchor.label, rooms)
+    serving = a.labels if a.labels else SEATS
+    seats = [o for o in near if o["label"] in serving or key(o["label"]) in serving]
+    n = len(seats)
+    where = _in_rooms(s, rooms)
+    verb = a.purpose
+    if not n:
+        return s.answer(f"I know of nothing to {verb} on at the {phrase.word(anchor.label)}{where}.", {"count": 0})
+    return s.answer(f"{n} {'person' if n == 1 else 'people'} can {verb} at the {phrase.word(anchor.label)}{where}: "
+                    f"{phrase.counted(o['label'] for o in seats)}.", {"count": n})
+
+
+def answer_count(s: Session) -> Answer:
+    intent = s.intent
+    rooms = _rooms_of(s, intent.room)
+    if isinstance(rooms, Answer):
+        return rooms
+    if intent.purpose is not None:
+        pm, place = _purpose_of(s, intent.purpose)
+        if pm is None:
+            return _no_purpose(s, intent.purpose)
+        if place is not None:
+            extra = _rooms_of(s, place)
+            if isinstance(extra, Answer):
+                return extra
+            rooms = _restrict(rooms, extra)
+        if intent.object is not None:
+            anchor = s.thing(intent.object)
+            if not anchor.found:
+                return _object_failure(s, anchor)
+            return _seats_at(s, pm.affordance, anchor, _restrict(anchor.rooms, rooms))
+        return _count_purpose(s, pm.affordance, rooms)
     assert intent.object is not None
     words = key(intent.object)
-    if words in OBJECT_WORDS:  # "how many objects are in the kitchen": every object of the room(s)
-        room = _room_of(ctx, intent, intent.room, here, question)
-        if isinstance(room, Answer):
-            return room
-        rooms = [room] if room is not None else sorted(ctx.tsm.rooms, key=_natural)
-        n = sum(len(_object_rows(ctx.select("objects_in", room=r))) for r in rooms)
-        text = f"There {'is' if n == 1 else 'are'} {n if n else 'no'} object{'' if n == 1 else 's'}{_in_room_text(ctx, room)}."
-        return Answer(question, "count", text, ctx.text(), {"count": n})
-    m = ctx.objects.resolve(intent.object, similarity=False)
-    category = ctx.places.category(intent.object) if m.label is None else None
-    if m.label is None and (words in ROOM_WORDS or category is not None):
-        cat = _category_literal(ctx, category) if category is not None else None
-        n = int(_value(ctx.select("count_rooms", category=cat)[0]["count"]))
-        noun = _plural(cat or "room", n)
-        text = f"There {'is' if n == 1 else 'are'} {n} {noun}."
-        return Answer(question, "count", text, ctx.text(), {"count": n})
-    if m.label is None:
-        m = ctx.objects.resolve(intent.object)
-        if m.label is None:
-            return _object_failure(ctx, question, intent.object, m.nearest)
-    room = _room_of(ctx, intent, intent.room, here, question)
-    if isinstance(room, Answer):
-        return room
-    n = int(_value(ctx.select("count_objects", label=m.label, room=room)[0]["count"]))
-    where = _in_room_text(ctx, room)
-    text = f"There {'is' if n == 1 else 'are'} {n if n else 'no'} {_plural(m.label, n)}{where}."
-    return Answer(question, "count", text, ctx.text(), {"count": n})
+    if words in ANY_OBJECT:
+        ids = list(rooms) if rooms is not None else sorted(s.tsm.rooms, key=natural)
+        n = sum(len(_object_rows(s.select("objects_in", room=r))) for r in ids)
+        return s.answer(f"There {phrase.be(n)} {phrase.number(n, 'object')}{_in_rooms(s, rooms)}.", {"count": n})
+    m = s.objects.resolve(intent.object, s.here, similarity=False)
+    if not m.found:
+        if words in ("room", "rooms", "place", "places"):
+            n = _count_rooms(s, None)
+            return s.answer(f"There {phrase.be(n)} {phrase.number(n, 'room')}.", {"count": n})
+        place = s.names.resolve(intent.object, s.here)
+        if place.category is not None and place.status in ("found", "ambiguous") and place.how in ("category", "typo"):
+            n = _count_rooms(s, place.category)
+            return s.answer(f"There {phrase.be(n)} {phrase.number(n, _category_literal(s, place.category))}.",
+                            {"count": n})
+        if place.status == "absent":
+            return s.answer(phrase.no_such_place(place.category or place.words), {"count": 0})
+    m = s.thing(intent.object)
+    if not m.found:
+        if m.status == "unknown":
+            pm = s.purpose(intent.object)
+            if pm is not None:
+                return _count_purpose(s, pm.affordance, rooms)
+        return _object_failure(s, m)
+    assert m.label is not None
+    rooms = _restrict(m.rooms, rooms)
+    n = _count_labels(s, [m.label], rooms)
+    return s.answer(f"There {phrase.be(n)} {phrase.number(n, m.label)}{_in_rooms(s, rooms)}.", {"count": n})
 
 
-def _answer_exists(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
+def _count_purpose(s: Session, a: Affordance, rooms: Sequence[str] | None) -> Answer:
+    serving = _serving_rooms(s, a, rooms)
+    labels = [lbl for lbl in s.objects.labels if lbl in a.labels or key(lbl) in a.labels]
+    n = 0
+    parts: list[str] = []
+    for lbl in labels:
+        k = _count_labels(s, [lbl], [r for r in serving] if a.within or rooms is not None else None)
+        if k:
+            n += k
+            parts.append(f"{k} {phrase.plural(lbl, k)}")
+    where = _in_rooms(s, rooms)
+    if not n:
+        return s.answer(f"I know of nothing to {a.purpose} on{where}.", {"count": 0})
+    return s.answer(f"There {phrase.be(n)} {n} place{'' if n == 1 else 's'} to {a.purpose}{where}: "
+                    f"{phrase.join(parts)}.", {"count": n})
+
+
+def answer_exists(s: Session) -> Answer:
+    intent = s.intent
+    rooms = _rooms_of(s, intent.room)
+    if isinstance(rooms, Answer):
+        return rooms
+    where = _in_rooms(s, rooms) or " in the map"
+    if intent.purpose is not None:
+        pm, place = _purpose_of(s, intent.purpose)
+        if pm is None:
+            return _no_purpose(s, intent.purpose)
+        if place is not None:
+            extra = _rooms_of(s, place)
+            if isinstance(extra, Answer):
+                return extra
+            rooms = _restrict(rooms, extra)
+            where = _in_rooms(s, rooms) or " in the map"
+        found = _serving_rooms(s, pm.affordance, rooms)
+        if found:
+            servers = phrase.join([phrase.word(x) for r in found for x in _servers(s, pm.affordance, r)][:6])
+            text = f"Yes, you can {pm.affordance.purpose}{where}" + (f": {servers}." if servers else ".")
+        else:
+            text = f"No, I know of nowhere to {pm.affordance.purpose}{where}."
+        return s.answer(text, {"exists": bool(found)})
     assert intent.object is not None
-    m = ctx.objects.resolve(intent.object, similarity=False)
-    if m.label is None:
-        category = ctx.places.category(intent.object)
-        if category is not None and intent.room is None:
-            n = int(_value(ctx.select("count_rooms", category=_category_literal(ctx, category))[0]["count"]))
-            text = f"Yes, there {'is' if n == 1 else 'are'} {n} {_plural(_category_literal(ctx, category), n)}."
-            return Answer(question, "exists", text, ctx.text(), {"exists": n > 0})
-        m = ctx.objects.resolve(intent.object)
-        if m.label is None:
-            return _object_failure(ctx, question, intent.object, m.nearest)
-    room = _room_of(ctx, intent, intent.room, here, question)
-    if isinstance(room, Answer):
-        return room
-    bindings = {"label": m.label}
-    if room is not None:
-        bindings["room"] = room
-    found = ctx.ask_query("exists", **bindings)
-    word, where = key(m.label), _in_room_text(ctx, room) or " in the map"
-    text = f"Yes, there is a {word}{where}." if found else f"No, there is no {word}{where}."
-    return Answer(question, "exists", text, ctx.text(), {"exists": found})
+    m = s.objects.resolve(intent.object, s.here, similarity=False)
+    if not m.found:
+        place = s.names.resolve(intent.object, s.here)
+        if place.status in ("found", "ambiguous") and place.how in ("category", "typo") and place.category and rooms is None:
+            n = _count_rooms(s, place.category)
+            cat = _category_literal(s, place.category)
+            return s.answer(f"Yes, there {phrase.be(n)} {n} {phrase.plural(cat, n)}.", {"exists": n > 0})
+        if place.status == "absent" and rooms is None:
+            return s.answer(f"No, there is no {phrase.word(place.category or place.words)} in this map.",
+                            {"exists": False})
+    m = s.thing(intent.object)
+    if not m.found:
+        if m.status == "absent" and m.place is None:
+            return s.answer(f"No: {phrase.no_such_object(m.words, m.suggest)}", {"exists": False})
+        if m.status == "unknown":
+            pm = s.purpose(intent.object)
+            if pm is not None:
+                found = _serving_rooms(s, pm.affordance, rooms)
+                return s.answer(f"{'Yes' if found else 'No'}, {'' if found else 'no '}place to {pm.affordance.purpose}"
+                                f"{where}.", {"exists": bool(found)})
+        return _object_failure(s, m)
+    assert m.label is not None
+    rooms = _restrict(m.rooms, rooms)
+    where = _in_rooms(s, rooms) or " in the map"
+    if rooms is None:
+        found = s.ask_query("exists", label=m.label)
+    else:
+        found = any(s.ask_query("exists", label=m.label, room=r) for r in rooms) if rooms else False
+    name = phrase.word(m.label)
+    return s.answer(f"Yes, there is a {name}{where}." if found else f"No, there is no {name}{where}.", {"exists": found})
 
 
 # --------------------------------------------------------------------------- rooms
 
 
-def _answer_list_rooms(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
-    rows = ctx.select("list_rooms")
+def answer_list_rooms(s: Session) -> Answer:
+    rows = s.select("list_rooms")
     rooms = [{"room": _node_id(r["room"]), "label": str(_value(r["label"]))} for r in rows]
-    rooms.sort(key=lambda r: _natural(r["room"]))
+    rooms.sort(key=lambda r: natural(r["room"]))
     noun = "rooms"
-    if intent.category is not None:
-        cat = ctx.places.category(intent.category)
+    if s.intent.category is not None:
+        m = s.names.resolve(s.intent.category, s.here)
+        cat = m.category if m.status in ("found", "ambiguous") else None
         if cat is None:
-            return _unknown(
-                question,
-                f"I know no kind of room called {intent.category!r}. {_known_summary(ctx)}",
-            )
-        wanted = set(ctx.places.rooms_of_category(cat))
+            if m.status == "absent":
+                return s.answer(phrase.no_such_place(m.category or m.words), [])
+            return s.unknown(f"I know no kind of room called {s.intent.category!r}.")
+        if m.how == "typo":
+            s.notes.append(phrase.took(s.intent.category, cat))
+        wanted = set(s.names.rooms_of_category(cat))
         rooms = [r for r in rooms if r["room"] in wanted]
-        noun = _plural(_category_literal(ctx, cat), len(rooms))
-    listed = _join([f"{r['label']} ({r['room']})" for r in rooms])
-    text = f"{len(rooms)} {noun}: {listed}." if rooms else "The map has no rooms."
-    return Answer(question, "list_rooms", text, ctx.text(), rooms)
+        noun = phrase.plural(_category_literal(s, cat), len(rooms))
+    listed = phrase.join([f"{r['label']} ({r['room']})" for r in rooms])
+    return s.answer(f"{len(rooms)} {noun}: {listed}." if rooms else "The map has no rooms.", rooms)
 
 
-def _answer_describe(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
-    assert intent.room is not None
-    m = ctx.places.resolve(intent.room, here)
-    if m.status != "found":
-        return _place_failure(ctx, intent, question, m)
-    assert m.node is not None
-    if m.node not in ctx.tsm.rooms:
-        door = ctx.tsm.doors[m.node]
-        text = f"{m.node} is a door between {_join([ctx.named(r) for r in door.rooms])}."
-        return Answer(question, "describe", text, None, {"door": m.node, "rooms": _room_list(ctx, door.rooms)})
+def answer_describe(s: Session) -> Answer:
+    assert s.intent.room is not None
+    m = s.place(s.intent.room)
+    if m.status != "found" or m.node is None:
+        return _place_failure(s, m)
+    if m.node not in s.tsm.rooms:
+        door = s.tsm.doors[m.node]
+        text = f"{m.node} is a door between {phrase.join([s.named(r) for r in door.rooms])}."
+        return s.answer(text, {"door": m.node, "rooms": _room_list(s, door.rooms)})
     room = m.node
-    objects = [
-        {"object": _node_id(r["object"]), "label": str(_value(r["label"])), "room": room}
-        for r in ctx.select("describe_room", room=room)
-    ]
+    objects = [{"object": _node_id(r["object"]), "label": str(_value(r["label"])), "room": room}
+               for r in s.select("describe_room", room=room)]
     relations = [
         {
             "subject": _node_id(r["subject"]),
-            "predicate": str(_value(r["predicateName"])) if r.get("predicateName") is not None else _node_id(r["predicate"]),
+            "predicate": str(_value(r["predicate"])),
             "object": _node_id(r["object"]),
         }
-        for r in ctx.select("describe_relations", room=room)
+        for r in s.select("describe_relations", room=room)
     ]
-    adjacent = _room_list(ctx, sorted((_node_id(r["room2"]) for r in ctx.select("adjacent", room=room)), key=_natural))
+    adjacent = _room_list(s, sorted((_node_id(r["room2"]) for r in s.select("adjacent", room=room)), key=natural))
     labels = {o["object"]: o["label"] for o in objects}
-    parts = [f"{ctx.named(room)} has {len(objects)} object{'s' if len(objects) != 1 else ''}"]
-    if objects:
-        parts[0] += f": {_counted(o['label'] for o in objects)}"
-    parts[0] += "."
-    # A symmetric relation stated both ways is said once.
-    said: set[tuple[str, frozenset[str]]] = set()
+    head = f"{s.named(room)} has {len(objects)} object{'s' if len(objects) != 1 else ''}"
+    parts = [head + (f": {phrase.counted(o['label'] for o in objects)}." if objects else ".")]
+    said: set[tuple[str, frozenset[str]]] = set()  # a symmetric relation stated both ways is said once
     distinct = []
     for r in relations:
         k = (r["predicate"], frozenset((r["subject"], r["object"])))
@@ -686,57 +1000,45 @@ def _answer_describe(ctx: _Context, intent: Intent, here: str | None, question: 
             continue
         said.add(k)
         distinct.append(r)
-    # Relations that read alike ("bed next to nightstand", twice for two nightstands) are counted.
-    phrases = Counter(
-        f"{key(labels.get(r['subject'], r['subject']))} {PREDICATE_WORDS.get(r['predicate'], r['predicate'].replace('_', ' '))} "
-        f"{key(labels.get(r['object'], r['object']))}"
-        for r in distinct
-    )
-    shown = [p if n == 1 else f"{p} (x{n})" for p, n in list(phrases.items())[:8]]
+    counts: dict[str, int] = {}
+    for r in distinct:  # relations that read alike are counted, not repeated
+        p = (f"{phrase.word(labels.get(r['subject'], r['subject']))} {phrase.predicate_words(r['predicate'])} "
+             f"{phrase.word(labels.get(r['object'], r['object']))}")
+        counts[p] = counts.get(p, 0) + 1
+    shown = [p if n == 1 else f"{p} (x{n})" for p, n in list(counts.items())[:8]]
     if shown:
-        more = f" (and {len(phrases) - len(shown)} more)" if len(phrases) > len(shown) else ""
+        more = f" (and {len(counts) - len(shown)} more)" if len(counts) > len(shown) else ""
         parts.append(f"Relations: {'; '.join(shown)}{more}.")
     if adjacent:
-        parts.append(f"It adjoins {_join([ctx.named(a['room']) for a in adjacent])}.")
-    results = {
-        "room": room,
-        "label": ctx.room_label(room),
-        "objects": objects,
-        "relations": relations,
-        "adjacent": adjacent,
-    }
-    return Answer(
-        question, "describe", " ".join(parts), ctx.text(), results
-    )
+        parts.append(f"It adjoins {phrase.join([s.named(a['room']) for a in adjacent])}.")
+    results = {"room": room, "label": s.label(room), "objects": objects, "relations": relations, "adjacent": adjacent}
+    return s.answer(" ".join(parts), results)
 
 
-def _answer_unknown(ctx: _Context, intent: Intent, here: str | None, question: str) -> Answer:
+def answer_unknown(s: Session) -> Answer:
     # a few distinct words are enough for a hint, and keep a flood of text cheap
-    words = sorted((w for w in dict.fromkeys(intent.text.split()) if 2 < len(w) <= 40), key=len, reverse=True)[:4]
+    text = s.intent.text
+    words = sorted((w for w in dict.fromkeys(text.split()) if 2 < len(w) <= 40), key=len, reverse=True)[:4]
     near: list[str] = []
     for w in words:
-        near.extend(ctx.places.nearest(w, 1))
-        near.extend(ctx.objects.nearest(w, 1))
-    hint = f" Did you mean {_join([repr(n) for n in dict.fromkeys(near)][:4], 'or')}?" if near else ""
-    examples = "; ".join(f"'{e}'" for e in EXAMPLES)
-    reason = intent.reason or "the question is not one I know"
-    return _unknown(
-        question,
-        f"Sorry, I did not understand: {reason}.{hint} I can answer questions such as {examples}. {_known_summary(ctx)}",
-    )
+        near.extend(s.names.nearest(w, 1))
+        near.extend(s.objects.nearest(w, 1))
+    reason = s.intent.reason or "the question is not one I know"
+    return s.unknown(phrase.not_understood(reason, list(dict.fromkeys(near))))
 
 
-_HANDLERS: dict[str, Callable[[_Context, Intent, str | None, str], Answer]] = {
-    "route": _answer_route,
-    "distance": _answer_distance,
-    "objects_on": _answer_objects_on,
-    "objects_in": _answer_objects_in,
-    "relation": _answer_relation,
-    "where": _answer_where,
-    "rooms_with": _answer_rooms_with,
-    "count": _answer_count,
-    "exists": _answer_exists,
-    "list_rooms": _answer_list_rooms,
-    "describe": _answer_describe,
-    "unknown": _answer_unknown,
+#: The answer function of each intent.
+HANDLERS: dict[str, Callable[[Session], Answer]] = {
+    "route": answer_route,
+    "distance": answer_distance,
+    "objects_on": answer_objects_on,
+    "objects_in": answer_objects_in,
+    "relation": answer_relation,
+    "where": answer_where,
+    "rooms_with": answer_rooms_with,
+    "count": answer_count,
+    "exists": answer_exists,
+    "list_rooms": answer_list_rooms,
+    "describe": answer_describe,
+    "unknown": answer_unknown,
 }

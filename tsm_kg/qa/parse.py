@@ -15,7 +15,7 @@ job of :mod:`tsm_kg.qa.resolve`.
 Examples
 --------
 >>> parse("How do I get to Bedroom 2?")
-Intent(name='route', target='bedroom 2', source=None, room=None, object=None, predicate=None, category=None)
+Intent(name='route', target='bedroom 2', source=None, room=None, object=None, predicate=None, category=None, subject=None, purpose=None)
 >>> parse("what's on the nightstand in bedroom_2").slots()
 {'room': 'bedroom_2', 'object': 'nightstand'}
 >>> parse("Hmm, the colour of money?").name
@@ -51,7 +51,7 @@ INTENTS: tuple[str, ...] = (
 #: Spatial relations the grammar can name, as scene-graph predicate names.
 PREDICATES: tuple[str, ...] = ("next_to", "near", "under", "below", "above", "behind", "in_front_of")
 
-_SLOTS = ("target", "source", "room", "object", "predicate", "category")
+_SLOTS = ("target", "source", "room", "object", "predicate", "category", "subject", "purpose")
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,10 +74,19 @@ class Intent:
         A spatial relation as a scene-graph predicate name (``"next_to"``).
     category : str or None
         A room category to list (``"bedrooms"``).
+    subject : str or None
+        The object a relation is asked about, as said: ``"tv"`` in "how is the
+        tv related to the tv stand", ``"book"`` in "what is the book on".
+    purpose : str or None
+        What someone wants to do, as said (``"sleep"``, ``"sit at"``), for
+        :mod:`tsm_kg.qa.purpose`.
     text : str
         The normalised question the grammar saw.
     reason : str or None
         For ``unknown``: what was not understood.
+    via : str
+        ``"grammar"``, or ``"fallback"`` for an intent read by
+        :mod:`tsm_kg.qa.fallback`.
     """
 
     name: str
@@ -87,8 +96,11 @@ class Intent:
     object: str | None = None
     predicate: str | None = None
     category: str | None = None
+    subject: str | None = None
+    purpose: str | None = None
     text: str = field(default="", repr=False, compare=False)
     reason: str | None = field(default=None, repr=False, compare=False)
+    via: str = field(default="grammar", repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.name not in INTENTS:
@@ -129,6 +141,8 @@ _HERE = re.compile(
 _WHAT_IS_HERE = re.compile(r"^(what (?:is|are)(?: there)?) here$")
 # "where am I" asks which room is here
 _WHERE_AM_I = re.compile(r"\b(?:where am i|which room am i in|what room am i in|where are we)\b")
+# "to where the fridge is" is "to the fridge"
+_TO_WHERE = re.compile(r"\bto where (?:the |a |my )?(.+?) (?:is|are)\b")
 # "get back to" is "get to"
 _BACK = re.compile(r"\b(get|go|come|head|take me|bring me) back\b")
 # chat shorthand
@@ -180,6 +194,7 @@ def normalise(question: str) -> str:
     text = _HERE.sub("here", " ".join(text.split()))
     text = _SHORTHAND.sub(lambda m: _SHORT[m.group(0)], text)
     text = _BACK.sub(r"\1", text)
+    text = _TO_WHERE.sub(r"to \1", text)
     text = _WHERE_AM_I.sub("where is here", text)
     words = [w for w in text.split() if w not in DROPPED_WORDS]
     words = _strip_leading(words)
@@ -266,6 +281,9 @@ def _transformer_class() -> type:
         "room": _slot("room"),
         "obj": _slot("object"),
         "category": _slot("category"),
+        "subject": _slot("subject"),
+        "purpose": _slot("purpose"),
+        "on_support": lambda self, children: ("predicate", "on"),
         "start": lambda self, children: children[0],
     }
     namespace.update({p: _predicate(p) for p in PREDICATES})
@@ -300,6 +318,13 @@ def parse(question: str) -> Intent:
 def _with_text(intent: Intent, text: str) -> Intent:
     values = {f.name: getattr(intent, f.name) for f in fields(intent)}
     values["text"] = text
+    return Intent(**values)
+
+
+def with_fields(intent: Intent, **changes: Any) -> Intent:
+    """A copy of ``intent`` with some fields changed (``name``, slots, ``text``, ``reason``, ``via``)."""
+    values = {f.name: getattr(intent, f.name) for f in fields(intent)}
+    values.update(changes)
     return Intent(**values)
 
 

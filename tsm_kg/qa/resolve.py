@@ -1,395 +1,368 @@
-"""Words -> things of one map: place words to node ids, object words to the map's object labels.
+"""Object words -> labels of one map, and purposes -> what serves them. Place words are resolved by
+:mod:`tsm_kg.topology.names`, the resolver that routes, the API and the command line share.
 
-Places (:class:`PlaceIndex`) are matched, in this order, by
+Object words (:class:`ObjectIndex`) are tried in this order:
 
-1. ``here``: the current room, when one is given;
-2. node id (``room_8``, ``door_3``) or room label (``bedroom_2``), ignoring
-   case, spaces, underscores and hyphens (``"Bedroom 2"``, ``"bedroom-2"``),
-   with number words read as digits (``"bedroom two"``);
-3. room category alone (``"kitchen"``, ``"bedrooms"``, or a synonym such as
-   ``"lounge"``), which names a room only when the map has one room of that
-   category; with several, the result lists them as candidates.
+1. a label of the map, case, ``_`` and ``-`` aside (``"tv stand"`` is ``tv_stand``);
+2. a plural (``chairs`` -> ``chair``, ``shelves`` -> ``shelf``) or a synonym of
+   :data:`~tsm_kg.qa.lexicon.SYNONYMS` (``fridge`` -> ``refrigerator``);
+3. a room used as a modifier: ``"kitchen table"``, ``"dining table"``, ``"the
+   bedroom lamp"``, ``"the table outside"``: the label, only in the rooms that
+   the place words name (every room of a category);
+4. a typo of a label, plural or synonym, by the rule of
+   :func:`~tsm_kg.topology.names.typo_match` (``"armchiar"``);
+5. a name of :data:`~tsm_kg.qa.lexicon.THINGS` that the map lacks (``"computer"``):
+   status ``"absent"``, never replaced by another label; the nearest label in
+   meaning is only offered ("did you mean the laptop?");
+6. for unfamiliar words only, the label nearest in meaning by the sentence model
+   (all-MiniLM-L6-v2 through :func:`tsm_kg.textmodel.encoder`), at a cosine
+   similarity of at least :data:`SIMILARITY_THRESHOLD`, or of
+   :data:`SIMILARITY_FLOOR` with a lead of :data:`SIMILARITY_MARGIN` over the
+   next label (``"greenery"`` -> ``plant``).
 
-Object words (:class:`ObjectIndex`) match the map's object labels
-
-1. exactly (case, underscores and hyphens aside: ``"tv stand"`` is ``tv_stand``);
-2. by plural rules (``chairs`` -> ``chair``, ``shelves`` -> ``shelf``) and
-   the synonym table :data:`SYNONYMS` (``fridge`` -> ``refrigerator``);
-3. only then by sentence-embedding similarity (all-MiniLM-L6-v2, loaded
-   lazily and offline) above :data:`SIMILARITY_THRESHOLD`. Routes never take
-   this step, and ``TSM_KG_EMBEDDINGS=0`` in the environment turns it off.
+``TSM_KG_EMBEDDINGS=0`` in the environment turns the model off (steps 5 and
+6 then use spelling alone). Purposes (:meth:`ObjectIndex.purpose`) are
+looked up in :mod:`tsm_kg.qa.purpose`'s table first, then by meaning.
 
 Examples
 --------
 >>> from tsm_kg.model import TSM, TopoMap, Room, SceneGraph, SceneObject
->>> sofa = SceneObject("obj_1", "sofa", (0.0, 0.0, 0.4))
+>>> def objects(room, *labels):
+...     return SceneGraph(tuple(SceneObject(f"{l}_{room}", l, (0.0, 0.0, 0.4)) for l in labels))
 >>> tsm = TSM(TopoMap({
-...     "room_1": Room("room_1", "bedroom_1", (0.0, 0.0)),
-...     "room_2": Room("room_2", "bedroom_2", (5.0, 0.0)),
-...     "room_3": Room("room_3", "living_room_1", (9.0, 0.0), SceneGraph((sofa,))),
+...     "room_1": Room("room_1", "kitchen_1", (0.0, 0.0), objects(1, "table", "refrigerator")),
+...     "room_2": Room("room_2", "outdoor_1", (5.0, 0.0), objects(2, "table", "bench")),
 ... }, {}))
->>> places = PlaceIndex(tsm)
->>> places.resolve("Bedroom two").node
-'room_2'
->>> places.resolve("lounge").node
-'room_3'
->>> places.resolve("bedroom").candidates
-('room_1', 'room_2')
->>> ObjectIndex(tsm).resolve("couches", similarity=False).label
-'sofa'
+>>> idx = ObjectIndex(tsm)
+>>> m = idx.resolve("fridges", similarity=False); (m.label, m.how)
+('refrigerator', 'synonym')
+>>> m = idx.resolve("the table outside", similarity=False); (m.label, m.rooms, m.how)
+('table', ('room_2',), 'modifier')
+>>> m = idx.resolve("computer", similarity=False); (m.status, m.label)
+('absent', None)
+>>> idx.purpose("sit down").labels
+('chair', 'sofa', 'armchair', 'bench', 'stool')
 """
 
 from __future__ import annotations
 
-import difflib
 import os
-import re
-import unicodedata
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
-from functools import cache
+from dataclasses import dataclass, replace
 from typing import Any
 
-from tsm_kg.errors import UnknownNodeError
 from tsm_kg.model import TSM
+from tsm_kg.qa import purpose as purposes
+from tsm_kg.qa.lexicon import SYNONYMS, THINGS, synonym_table
+from tsm_kg.topology.names import PlaceMatch, PlaceNames, compact, key, singular_forms, typo_match
 
-#: Groups of words that name the same kind of object. A word of a group
-#: matches whichever member of its group the map uses as a label.
-SYNONYMS: tuple[tuple[str, ...], ...] = (
-    ("refrigerator", "fridge", "freezer"),
-    ("sofa", "couch", "settee"),
-    ("tv", "television", "telly", "tv set", "television set"),
-    ("nightstand", "night stand", "bedside table", "nightstand table", "night table"),
-    ("wardrobe", "closet", "armoire"),
-    ("cabinet", "cupboard"),
-    ("kitchen cabinet", "kitchen cupboard"),
-    ("trash can", "trash bin", "bin", "garbage can", "garbage bin", "wastebasket", "waste bin", "dustbin"),
-    ("bookshelf", "bookcase", "book shelf"),
-    ("shelf", "shelves", "rack"),
-    ("oven", "stove", "cooker"),
-    ("microwave", "microwave oven"),
-    ("toilet", "loo", "wc", "lavatory"),
-    ("bathtub", "bath tub", "tub", "bath"),
-    ("plant", "potted plant", "houseplant", "house plant", "flower pot"),
-    ("armchair", "arm chair", "easy chair"),
-    ("coffee table", "tea table", "cocktail table"),
-    ("tv stand", "tv cabinet", "tv table", "media console"),
-    ("counter", "countertop", "worktop", "kitchen counter"),
-    ("desk", "writing desk"),
-    ("lamp", "light", "table lamp", "floor lamp"),
-    ("picture", "painting", "photo", "poster"),
-    ("monitor", "screen", "computer screen"),
-    ("laptop", "notebook computer"),
-    ("pillow", "cushion"),
-    ("rug", "carpet", "mat"),
-    ("curtain", "curtains", "drape", "drapes"),
-    ("cup", "mug"),
-    ("bed", "double bed", "single bed"),
-    ("dresser", "chest of drawers"),
-    ("sink", "basin", "washbasin"),
-)
+__all__ = ["PURPOSE_THRESHOLD", "SIMILARITY_THRESHOLD", "ObjectIndex", "ObjectMatch", "PurposeMatch", "Semantics",
+           "similarity_enabled"]
 
-#: Words that name a room category, by the category they mean.
-ROOM_SYNONYMS: dict[str, tuple[str, ...]] = {
-    "living room": ("lounge", "sitting room", "family room", "living area", "livingroom"),
-    "corridor": ("hall", "hallway", "passage", "passageway", "hall way"),
-    "outdoor": ("outside", "outdoors", "garden", "balcony", "yard", "terrace", "patio", "porch"),
-    "dining room": ("dining", "dining area", "diningroom"),
-    "bedroom": ("bed room", "sleeping room"),
-    "bathroom": ("restroom", "washroom", "bath room"),
-    "office": ("study", "workroom"),
-    "kitchen": ("kitchenette",),
-}
+#: Cosine similarity at which an unfamiliar object word is read as the nearest label of the map by meaning;
+#: below it, down to SIMILARITY_FLOOR, only when the nearest label leads the next by SIMILARITY_MARGIN.
+#: Measured on the word table of tests/qa/test_meanings.py (docs/questions.md): 28 of 34 words that name a
+#: label of the demo house found, 1 wrong label, none of 19 unrelated words taken.
+SIMILARITY_THRESHOLD = 0.55
+SIMILARITY_FLOOR = 0.40
+SIMILARITY_MARGIN = 0.12
 
-#: Words that mean the whole map rather than one room.
-WHOLE_MAP = frozenset("house home map apartment flat building everywhere anywhere".split())
+#: Cosine similarity a purpose the table lacks needs to be read as a purpose of the table or a label
+#: (measured on the purpose table of tests/qa/test_meanings.py, docs/questions.md).
+PURPOSE_THRESHOLD = 0.6
 
-#: Plain room words: "how many rooms" counts every room.
-ROOM_WORDS = frozenset("room rooms place places space spaces area areas".split())
+#: Cosine similarity below the cut-off at which a label is still offered ("did you mean the laptop?").
+SUGGEST_THRESHOLD = 0.35
 
-#: Cosine similarity an object word needs to match a label by embedding
-#: (all-MiniLM-L6-v2: couch/sofa 0.86, sofa/toilet 0.41).
-SIMILARITY_THRESHOLD = 0.6
-
-_NUMBERS = {
-    w: str(i)
-    for i, w in enumerate("zero one two three four five six seven eight nine ten eleven twelve".split())
-}
-
-_IRREGULAR = {
-    "shelves": "shelf", "knives": "knife", "leaves": "leaf", "people": "person", "children": "child",
-    "mice": "mouse", "feet": "foot", "teeth": "tooth", "men": "man", "women": "woman", "loaves": "loaf",
-    "halves": "half", "wolves": "wolf", "scarves": "scarf", "dishes": "dish", "boxes": "box",
-}
+_SYNONYM_OF = synonym_table()
 
 
-def key(text: str) -> str:
-    """Normalise a name for matching: lower case, ``_``/``-``/punctuation as spaces, number words as digits.
-
-    >>> key("Living-Room_Two")
-    'living room 2'
-    """
-    text = unicodedata.normalize("NFKD", text)
-    text = "".join(c for c in text if not unicodedata.combining(c)).lower()
-    words = re.sub(r"[^a-z0-9]+", " ", text).split()
-    return " ".join(_NUMBERS.get(w, w) for w in words)
+def similarity_enabled() -> bool:
+    """Whether the sentence model may run (``TSM_KG_EMBEDDINGS`` is not ``0``/``off``/``false``/``no``)."""
+    return os.environ.get("TSM_KG_EMBEDDINGS", "1").strip().lower() not in ("0", "off", "false", "no")
 
 
-def _compact(k: str) -> str:
-    return k.replace(" ", "")
+class Semantics:
+    """The sentence model for one map's words: loaded on first use, vectors of the map's labels kept.
 
-
-def singular_forms(word: str) -> list[str]:
-    """Candidate singulars (and plurals) of the last word of ``word``, most likely first.
-
-    Only candidates that are labels of the map are ever used, so listing a
-    wrong one costs nothing.
-
-    >>> singular_forms("chairs")[0]
-    'chair'
-    >>> singular_forms("coffee tables")[0]
-    'coffee table'
-    """
-    head, _, last = word.rpartition(" ")
-    prefix = f"{head} " if head else ""
-    forms: list[str] = []
-    if last in _IRREGULAR:
-        forms.append(_IRREGULAR[last])
-    if last.endswith("ies") and len(last) > 3:
-        forms.append(last[:-3] + "y")
-    if last.endswith("ves"):
-        forms += [last[:-3] + "f", last[:-3] + "fe"]
-    if last.endswith(("ches", "shes", "sses", "xes", "zes")):
-        forms.append(last[:-2])
-    if last.endswith("s") and not last.endswith("ss"):
-        forms.append(last[:-1])
-    if last.endswith("es"):
-        forms.append(last[:-2])
-    forms += [last + "s", last + "es"]
-    return [prefix + f for f in dict.fromkeys(forms) if f and f != last]
-
-
-# --------------------------------------------------------------------------- places
-
-
-@dataclass(frozen=True, slots=True)
-class PlaceMatch:
-    """The outcome of resolving place words.
-
-    ``status`` is ``"found"`` (``node`` is set), ``"ambiguous"``
-    (``candidates`` are the room ids it may mean), ``"map"`` (the words mean
-    the whole map), ``"no_here"`` (``here`` without a current room) or
-    ``"unknown"`` (``nearest`` are the closest room labels).
+    Without the model (not installed, or switched off) every method answers
+    ``None``, so callers fall back to spelling.
     """
 
-    words: str
-    status: str
-    node: str | None = None
-    candidates: tuple[str, ...] = ()
-    nearest: tuple[str, ...] = ()
-    category: str | None = None
+    def __init__(self) -> None:
+        self._vectors: dict[tuple[str, ...], Any] = {}
 
+    @staticmethod
+    def enabled() -> bool:
+        from tsm_kg import textmodel
 
-class PlaceIndex:
-    """Room and door names of one map, for resolving place words."""
+        return similarity_enabled() and textmodel.encoder_available()
 
-    def __init__(self, tsm: TSM) -> None:
-        self.tsm = tsm
-        self._label_keys: dict[str, str] | None = None
-        self._names: dict[str, str] = {}
-        for node_id in tsm.topo.node_ids():
-            self._add(node_id, node_id)
-        for room in tsm.rooms.values():
-            self._add(room.label, room.id)
-        self._categories: dict[str, list[str]] = {}
-        for room in tsm.rooms.values():
-            self._categories.setdefault(key(room.category), []).append(room.id)
-        self._category_words: dict[str, str] = {}
-        for cat in self._categories:
-            for form in (cat, *singular_forms(cat)):
-                self._category_words.setdefault(form, cat)
-                self._category_words.setdefault(_compact(form), cat)
-        for cat, words in ROOM_SYNONYMS.items():
-            if cat in self._categories:
-                for w in words:
-                    for form in (w, *singular_forms(w)):
-                        self._category_words.setdefault(form, cat)
+    def encode(self, texts: Sequence[str]) -> Any:
+        """Unit vectors of ``texts``, or ``None`` without the model."""
+        if not self.enabled():
+            return None
+        from tsm_kg import textmodel
 
-    def _add(self, name: str, node_id: str) -> None:
-        k = key(name)
-        self._names.setdefault(k, node_id)
-        self._names.setdefault(_compact(k), node_id)
+        return textmodel.encoder().encode(texts)
 
-    def label(self, node_id: str) -> str:
-        """The room label of a room id, or the id itself for a door."""
-        room = self.tsm.rooms.get(node_id)
-        return room.label if room is not None else node_id
+    def nearest(self, words: str, candidates: Sequence[str]) -> tuple[str, float] | None:
+        """The candidate nearest in meaning to ``words`` and its cosine similarity; ``None`` without the model."""
+        ranked = self.ranked(words, candidates)
+        return ranked[0] if ranked else None
 
-    def category(self, words: str) -> str | None:
-        """The map's category key (``"living room"``) that ``words`` name, plural or synonym, or ``None``."""
-        k = key(words)
-        return self._category_words.get(k) or self._category_words.get(_compact(k))
-
-    def rooms_of_category(self, category_key: str) -> list[str]:
-        """Room ids of a category key as :meth:`category` returns it."""
-        return list(self._categories.get(category_key, ()))
-
-    def resolve(self, words: str, here: str | None = None) -> PlaceMatch:
-        """Resolve place words; never raises (see :class:`PlaceMatch`)."""
-        k = key(words)
-        if k == "here":
-            if here is None:
-                return PlaceMatch(words, "no_here")
-            return PlaceMatch(words, "found", node=here)
-        node = self._names.get(k) or self._names.get(_compact(k))
-        if node is not None:
-            return PlaceMatch(words, "found", node=node)
-        if k in WHOLE_MAP:
-            return PlaceMatch(words, "map")
-        cat = self.category(words)
-        if cat is not None:
-            rooms = self._categories[cat]
-            if len(rooms) == 1:
-                return PlaceMatch(words, "found", node=rooms[0], category=cat)
-            return PlaceMatch(words, "ambiguous", candidates=tuple(rooms), category=cat)
-        return PlaceMatch(words, "unknown", nearest=self.nearest(words))
-
-    def nearest(self, words: str, n: int = 3) -> tuple[str, ...]:
-        """The room labels closest in spelling to ``words`` (difflib ratio), best first."""
-        if len(words) > 100:  # no label is that long; spare difflib the work
-            return ()
-        if self._label_keys is None:
-            self._label_keys = {key(r.label): r.label for r in self.tsm.rooms.values()}
-        close = difflib.get_close_matches(key(words), list(self._label_keys), n=n, cutoff=0.4)
-        return tuple(self._label_keys[c] for c in close)
-
-    def require(self, words: str, what: str = "room") -> str:
-        """Resolve words that must name one room or door, else raise :class:`UnknownNodeError`."""
-        m = self.resolve(words)
-        if m.status == "found":
-            assert m.node is not None
-            return m.node
-        if m.status == "ambiguous":
-            options = ", ".join(f"{self.label(c)} ({c})" for c in m.candidates)
-            raise UnknownNodeError(f"{what} {words!r} is ambiguous: it may be {options}")
-        known = ", ".join(sorted(r.label for r in self.tsm.rooms.values()))
-        hint = f"; nearest: {', '.join(m.nearest)}" if m.nearest else ""
-        raise UnknownNodeError(f"{what} {words!r} names no room of the map{hint} (rooms: {known})")
-
-
-# --------------------------------------------------------------------------- objects
+    def ranked(self, words: str, candidates: Sequence[str]) -> list[tuple[str, float]]:
+        """Candidates by cosine similarity to ``words``, best first (empty without the model)."""
+        if not candidates or not self.enabled():
+            return []
+        group = tuple(candidates)
+        vectors = self._vectors.get(group)
+        if vectors is None:
+            vectors = self._vectors[group] = self.encode(list(group))
+        query = self.encode([words])[0]
+        scores = vectors @ query
+        order = scores.argsort()[::-1]
+        return [(group[i], float(scores[i])) for i in order]
 
 
 @dataclass(frozen=True, slots=True)
 class ObjectMatch:
-    """The outcome of resolving object words.
+    """What object words name in one map.
 
-    ``how`` says which rule matched: ``"exact"``, ``"plural"``,
-    ``"synonym"`` or ``"similar"`` (then ``score`` is the cosine
-    similarity); ``label`` is ``None`` when nothing matched and ``nearest``
-    holds the closest labels in spelling.
+    ``status`` is ``"found"`` (``label`` is set; ``rooms``, when set, restricts
+    it to those rooms), ``"absent"`` (a known kind of thing, or a modifier
+    naming a kind of place, that the map lacks; ``place`` holds the modifier's
+    match then) or ``"unknown"`` (unfamiliar words). ``how`` says which rule
+    matched (``"exact"``, ``"plural"``, ``"synonym"``, ``"modifier"``,
+    ``"typo"``, ``"similar"``); ``took`` is the known name a typo or a
+    meaning was read as, ``score`` the cosine similarity of a meaning, and
+    ``suggest`` the labels to offer when nothing was found.
     """
 
     words: str
-    label: str | None
+    status: str
+    label: str | None = None
     how: str | None = None
+    rooms: tuple[str, ...] | None = None
+    place: PlaceMatch | None = None
+    took: str | None = None
     score: float | None = None
-    nearest: tuple[str, ...] = ()
+    suggest: tuple[str, ...] = ()
+
+    @property
+    def found(self) -> bool:
+        return self.status == "found"
 
 
-def _synonym_table() -> dict[str, tuple[str, ...]]:
-    table: dict[str, tuple[str, ...]] = {}
-    for group in SYNONYMS:
-        for word in group:
-            table[word] = table.get(word, ()) + tuple(w for w in group if w != word)
-    return table
+@dataclass(frozen=True, slots=True)
+class PurposeMatch:
+    """A purpose read from words: the affordance, how (``"table"`` or ``"similar"``) and the similarity."""
 
-
-_SYNONYM_OF = _synonym_table()
-
-
-def similarity_enabled() -> bool:
-    """Whether the embedding step may run (``TSM_KG_EMBEDDINGS`` is not ``0``/``off``/``false``)."""
-    return os.environ.get("TSM_KG_EMBEDDINGS", "1").strip().lower() not in ("0", "off", "false", "no")
+    words: str
+    affordance: purposes.Affordance
+    how: str
+    score: float | None = None
 
 
 class ObjectIndex:
-    """The distinct object labels of one map, for resolving object words."""
+    """The distinct object labels of one map, for resolving object words (rules in the module docstring).
 
-    def __init__(self, tsm: TSM | None = None, labels: Iterable[str] | None = None) -> None:
-        if labels is None:
-            assert tsm is not None
-            labels = (o.label for room in tsm.rooms.values() for o in room.scene_graph.objects)
-        self.labels: tuple[str, ...] = tuple(dict.fromkeys(labels))
+    Parameters
+    ----------
+    tsm : TSM
+    names : PlaceNames, optional
+        The map's place names, for room modifiers (built from ``tsm`` if not given).
+    semantics : Semantics, optional
+        The sentence model for this map's words (one is made if not given).
+    """
+
+    def __init__(self, tsm: TSM, names: PlaceNames | None = None, semantics: Semantics | None = None) -> None:
+        self.tsm = tsm
+        self.names = names if names is not None else PlaceNames(tsm)
+        self.semantics = semantics if semantics is not None else Semantics()
+        self.labels: tuple[str, ...] = tuple(
+            dict.fromkeys(o.label for room in tsm.rooms.values() for o in room.scene_graph.objects))
         self._by_key: dict[str, str] = {}
         for lbl in self.labels:
             k = key(lbl)
             self._by_key.setdefault(k, lbl)
-            self._by_key.setdefault(_compact(k), lbl)
+            self._by_key.setdefault(compact(k), lbl)
+        self._typo_names: dict[str, str] | None = None
+
+    # ------------------------------------------------------------------ the rules without a model
 
     def _lookup(self, k: str) -> str | None:
-        return self._by_key.get(k) or self._by_key.get(_compact(k))
+        return self._by_key.get(k) or self._by_key.get(compact(k))
 
-    def resolve(self, words: str, *, similarity: bool = True) -> ObjectMatch:
-        """Match object words to a label of the map (rules in the module docstring); never raises."""
-        k = key(words)
+    def direct(self, words: str) -> ObjectMatch | None:
+        """Rules 1 and 2: a label, a plural or a synonym; ``None`` if none matches."""
+        k = _strip_determiners(key(words))
         if not k:
-            return ObjectMatch(words, None)
+            return None
         found = self._lookup(k)
         if found is not None:
-            return ObjectMatch(words, found, "exact")
+            return ObjectMatch(words, "found", found, "exact")
         forms = singular_forms(k)
         for form in forms:
             found = self._lookup(form)
             if found is not None:
-                return ObjectMatch(words, found, "plural")
+                return ObjectMatch(words, "found", found, "plural")
         for form in (k, *forms):
             for synonym in _SYNONYM_OF.get(form, ()):
                 found = self._lookup(synonym)
                 if found is not None:
-                    return ObjectMatch(words, found, "synonym")
-        if similarity and self.labels and similarity_enabled():
-            best = most_similar(k, self.labels)
-            if best is not None and best[1] >= SIMILARITY_THRESHOLD:
-                return ObjectMatch(words, best[0], "similar", score=best[1])
-        return ObjectMatch(words, None, nearest=self.nearest(words))
+                    return ObjectMatch(words, "found", found, "synonym")
+        return None
+
+    def _modified(self, words: str, here: str | None) -> ObjectMatch | None:
+        """Rule 3: place words before or after object words ("kitchen table", "table outside")."""
+        parts = _strip_determiners(key(words)).split()
+        if len(parts) < 2:
+            return None
+        splits = [(parts[:i], parts[i:]) for i in range(1, len(parts))]  # place first
+        splits += [(parts[i:], parts[:i]) for i in range(len(parts) - 1, 0, -1)]  # place last
+        for place_words, object_words in splits:
+            obj = self.direct(" ".join(object_words)) or self._typo(" ".join(object_words))
+            if obj is None:
+                continue
+            place = self.names.resolve(" ".join(place_words), here)
+            if place.status == "found" and place.node in self.tsm.rooms:
+                rooms: tuple[str, ...] = (place.node,)
+            elif place.status == "ambiguous":
+                rooms = place.candidates
+            elif place.status == "absent":
+                return ObjectMatch(words, "absent", obj.label, "modifier", place=place)
+            else:
+                continue
+            return ObjectMatch(words, "found", obj.label, "modifier", rooms=rooms, place=place,
+                               took=obj.took)
+        return None
+
+    def _typos(self) -> dict[str, str]:
+        if self._typo_names is None:
+            names: dict[str, str] = {}
+            for lbl in self.labels:
+                k = key(lbl)
+                for form in (k, *singular_forms(k)):
+                    names.setdefault(form, lbl)
+            for group in SYNONYMS:
+                target = next((self._lookup(key(w)) for w in group if self._lookup(key(w))), None)
+                if target is not None:
+                    for w in group:
+                        names.setdefault(w, target)
+            self._typo_names = names
+        return self._typo_names
+
+    def _typo(self, words: str) -> ObjectMatch | None:
+        k = _strip_determiners(key(words))
+        if k in THINGS or (singular_forms(k) and singular_forms(k)[0] in THINGS):
+            return None  # a real word for another thing is no typo
+        hit = typo_match(k, self._typos())
+        if hit is None:
+            return None
+        name, label, _ = hit
+        return ObjectMatch(words, "found", str(label), "typo", took=name)
+
+    # ------------------------------------------------------------------ resolving
+
+    def resolve(self, words: str, here: str | None = None, *, similarity: bool = True) -> ObjectMatch:
+        """Match object words (rules in the module docstring); never raises.
+
+        ``here`` is the current room, for "the lamp here"; ``similarity=False``
+        skips the sentence model (routes never use it).
+        """
+        k = _strip_determiners(key(words))
+        if not k or len(k) > 200:
+            return ObjectMatch(words, "unknown", suggest=self.nearest(words))
+        m = self.direct(words) or self._modified(words, here) or self._typo(words)
+        if m is not None:
+            return m
+        use_model = similarity and self.semantics.enabled() and bool(self.labels)
+        if _is_thing(k):
+            suggest: tuple[str, ...] = ()
+            if use_model:
+                suggest = tuple(lbl for lbl, s in self.semantics.ranked(k, self.labels)[:1] if s >= SUGGEST_THRESHOLD)
+            return ObjectMatch(words, "absent", suggest=suggest)  # spelling says nothing about another thing
+        if use_model:
+            ranked = self.semantics.ranked(k, self.labels)
+            if ranked and _close_enough(ranked):
+                label, score = ranked[0]
+                return ObjectMatch(words, "found", label, "similar", took=label, score=score)
+            if ranked and ranked[0][1] >= SUGGEST_THRESHOLD:
+                return ObjectMatch(words, "unknown", suggest=(ranked[0][0],))
+        return ObjectMatch(words, "unknown", suggest=self.nearest(words))
 
     def nearest(self, words: str, n: int = 3) -> tuple[str, ...]:
-        """The labels closest in spelling to ``words`` (difflib ratio), best first."""
-        if len(words) > 100:
+        """The labels closest in spelling to ``words``, best first."""
+        if len(words) > 100 or not self.labels:
             return ()
-        by_key = {key(lbl): lbl for lbl in self.labels}  # a few dozen labels: cheap
-        close = difflib.get_close_matches(key(words), list(by_key), n=n, cutoff=0.4)
-        return tuple(by_key[c] for c in close)
+        from rapidfuzz import fuzz, process
+
+        by_key = {key(lbl): lbl for lbl in self.labels}
+        hits = process.extract(key(words), list(by_key), scorer=fuzz.ratio, limit=n, score_cutoff=50)
+        return tuple(by_key[h[0]] for h in hits)
+
+    def purpose(self, words: str, *, similarity: bool = True) -> purposes.Affordance | None:
+        """The affordance that ``words`` ask for (the table, then by meaning), or ``None``."""
+        m = self.purpose_match(words, similarity=similarity)
+        return m.affordance if m is not None else None
+
+    def purpose_match(self, words: str, *, similarity: bool = True) -> PurposeMatch | None:
+        """The affordance that ``words`` ask for with how it was found, or ``None``.
+
+        By meaning, the words are compared with every affordance's name,
+        words and phrases and with the map's labels; the nearest wins at a
+        similarity of at least :data:`PURPOSE_THRESHOLD`. A label that wins
+        stands for a purpose of its own ("throw away rubbish" -> trash_can).
+        """
+        a = purposes.match(words)
+        if a is not None:
+            return PurposeMatch(words, a, "table")
+        if not (similarity and self.semantics.enabled()):
+            return None
+        k = key(words)
+        if not k:
+            return None
+        phrases: dict[str, purposes.Affordance] = {}
+        for aff in purposes.AFFORDANCES:
+            for p in (aff.purpose, *aff.words, *aff.phrases):
+                phrases.setdefault(p, aff)
+        for lbl in self.labels:
+            phrases.setdefault(key(lbl), purposes.Affordance(key(lbl), (), (lbl,)))
+        best = self.semantics.nearest(k, list(phrases))
+        if best is None or best[1] < PURPOSE_THRESHOLD:
+            return None
+        return PurposeMatch(words, phrases[best[0]], "similar", best[1])
+
+    def with_rooms(self, m: ObjectMatch, rooms: Iterable[str] | None) -> ObjectMatch:
+        """``m`` restricted further to ``rooms`` (the intersection with its own restriction)."""
+        if rooms is None:
+            return m
+        rooms = tuple(rooms)
+        if m.rooms is None:
+            return replace(m, rooms=rooms)
+        return replace(m, rooms=tuple(r for r in m.rooms if r in rooms))
 
 
-# --------------------------------------------------------------------------- embeddings
+_DETERMINERS = frozenset("the a an my our your this that some any".split())
 
 
-def _model() -> Any:
-    """The shared offline sentence model (:mod:`tsm_kg.textmodel`); ``None`` where it is not installed."""
-    from tsm_kg import textmodel
-
-    return textmodel.sentence_model() if textmodel.available() else None
-
-
-@cache
-def _label_vectors(labels: tuple[str, ...]) -> Any:
-    return _model().encode([key(lbl) for lbl in labels], normalize_embeddings=True)
+def _strip_determiners(k: str) -> str:
+    parts = k.split()
+    while len(parts) > 1 and parts[0] in _DETERMINERS:
+        parts = parts[1:]
+    return " ".join(parts)
 
 
-def most_similar(words: str, labels: Sequence[str]) -> tuple[str, float] | None:
-    """The label most similar in meaning to ``words`` and its cosine similarity; ``None`` without the model.
+def _close_enough(ranked: list[tuple[str, float]]) -> bool:
+    best = ranked[0][1]
+    lead = best - ranked[1][1] if len(ranked) > 1 else best
+    return best >= SIMILARITY_THRESHOLD or (best >= SIMILARITY_FLOOR and lead >= SIMILARITY_MARGIN)
 
-    The model loads on first use (about 9 s, most of it importing
-    sentence-transformers) and stays loaded; label vectors are cached per
-    label set.
-    """
-    if _model() is None or not labels:
-        return None
-    labels = tuple(labels)
-    vectors = _label_vectors(labels)
-    query = _model().encode([key(words)], normalize_embeddings=True)[0]
-    scores = vectors @ query
-    best = int(scores.argmax())
-    return labels[best], float(scores[best])
+
+def _is_thing(k: str) -> bool:
+    """Whether ``k`` names a known kind of thing (:data:`THINGS` or a synonym), singular or plural."""
+    for form in (k, *singular_forms(k)):
+        if form in THINGS or form in _SYNONYM_OF:
+            return True
+    return False
