@@ -10,6 +10,11 @@
    median and p90 per kind are printed. Aim: median under 5 ms for route and
    object questions.
 
+3. The fallback (questions the grammar does not take, read by the phrase bank's vectors through
+   onnxruntime): the cold start of a whole ``tsm-ask`` process answering one, against the grammar's
+   route question and ``python -c pass`` in the same run (aim: within 2 s), and warm answers of varied
+   fallback questions in one process against grammar questions (aim: median within 20 ms).
+
 Run: ``.venv/bin/python bench/qa.py`` (about a minute or two on 2 cores;
 ``--rooms 200 --objects 20000`` for a quick look). Figures depend on the
 machine's load: compare the ratios of one run, not runs of different days.
@@ -18,6 +23,7 @@ machine's load: compare the ratios of one run, not runs of different days.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import random
@@ -99,6 +105,64 @@ def cold_start(runs: int) -> None:
     over = statistics.median(asks) - statistics.median(base)
     print(f"   tsm-ask over bare interpreter: {over * 1000:.1f} ms; ratio {statistics.median(asks) / statistics.median(base):.1f}x")
     print(f"   aim < 500 ms: {'met' if statistics.median(asks) < 0.5 else 'NOT met'}")
+
+
+def _tsm_ask() -> list[str]:
+    python = sys.executable
+    ask = Path(python).with_name("tsm-ask")
+    return [str(ask)] if ask.exists() else [python, "-c", "import sys; from tsm_kg.cli import ask_main; sys.exit(ask_main())"]
+
+
+FALLBACK_QUESTIONS = (
+    "any idea where my {} is", "{} in the hosue?", "hw many {}s r ther", "{}s, which rooms", "I'd love to know where the {} went",
+)
+FALLBACK_THINGS = ("mug", "lamp", "sofa", "plant", "book", "tv", "chair", "bed", "cup", "desk")
+
+
+def fallback(runs: int, n_questions: int) -> None:
+    env = dict(os.environ)
+    env.pop("TSM_KG_EMBEDDINGS", None)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    grammar = _tsm_ask() + ["--here", "living_room_1", "how do I get to bedroom 2"]
+    loose = _tsm_ask() + ["--json", "any idea where my mug is"]
+    first = json.loads(subprocess.run(loose, check=True, capture_output=True, text=True, env=env).stdout)
+    base, gram, fall = [], [], []
+    for _ in range(runs):
+        for cmd, into in (([sys.executable, "-c", "pass"], base), (grammar, gram), (loose, fall)):
+            t = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, env=env)
+            into.append(time.perf_counter() - t)
+    print("\n3. the fallback (sentence model through onnxruntime)")
+    print(f"   answer: [{first['intent']}] {first['answer'][:90]}")
+    print(f"   python -c pass                 median {_median_ms(base):7.1f} ms")
+    print(f"   tsm-ask, grammar (route)       median {_median_ms(gram):7.1f} ms")
+    print(f"   tsm-ask, fallback, cold        median {_median_ms(fall):7.1f} ms   p90 {_p90_ms(fall):7.1f} ms"
+          f"   ({statistics.median(fall) / statistics.median(gram):.1f}x the grammar's)")
+    print(f"   aim: cold within 2000 ms: {'met' if statistics.median(fall) < 2.0 else 'NOT met'}")
+
+    from tsm_kg.api import load
+    from tsm_kg.resources import package_file
+
+    os.environ.pop("TSM_KG_EMBEDDINGS", None)
+    km = load(package_file("demo_tsm.json"))
+    t = time.perf_counter()
+    a = km.ask("any idea where my mug is")
+    print(f"   in one process: first fallback question {1000 * (time.perf_counter() - t):.0f} ms (model loaded) [{a.intent}]")
+    rng = random.Random(5)
+    warm_fall, warm_gram = [], []
+    for _ in range(n_questions):
+        q = rng.choice(FALLBACK_QUESTIONS).format(rng.choice(FALLBACK_THINGS))
+        t = time.perf_counter()
+        got = km.ask(q)
+        warm_fall.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        km.ask(f"where is the {rng.choice(FALLBACK_THINGS)}")
+        warm_gram.append(time.perf_counter() - t)
+    print(f"   warm, grammar question         median {_median_ms(warm_gram):7.2f} ms   p90 {_p90_ms(warm_gram):7.2f} ms")
+    print(f"   warm, fallback question        median {_median_ms(warm_fall):7.2f} ms   p90 {_p90_ms(warm_fall):7.2f} ms"
+          f"   (last: [{got.intent}] {q!r})")
+    print(f"   aim: warm within 20 ms: {'met' if _median_ms(warm_fall) < 20 else 'NOT met'}")
+    os.environ["TSM_KG_EMBEDDINGS"] = "0"
 
 
 def generate(n_rooms: int, n_objects: int, seed: int = 7) -> TSM:
@@ -230,13 +294,18 @@ def main() -> None:
     parser.add_argument("--objects", type=int, default=100_000)
     parser.add_argument("--questions", type=int, default=50, help="questions per kind (default 50)")
     parser.add_argument("--skip-cold", action="store_true")
+    parser.add_argument("--skip-fallback", action="store_true")
+    parser.add_argument("--skip-warm", action="store_true")
     args = parser.parse_args()
     os.environ["TSM_KG_EMBEDDINGS"] = "0"
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}; python {sys.version.split()[0]}; "
           f"calibration loop {calibration_ms():.2f} ms (idle about 1.5)")
     if not args.skip_cold:
         cold_start(args.runs)
-    warm(args.rooms, args.objects, args.questions)
+    if not args.skip_fallback:
+        fallback(args.runs, args.questions)
+    if not args.skip_warm:
+        warm(args.rooms, args.objects, args.questions)
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ from tsm_kg.qa import purpose as purposes
 from tsm_kg.qa.lexicon import ANY_OBJECT, SYNONYMS, THINGS
 from tsm_kg.qa.parse import Intent, normalise, parse, with_fields
 from tsm_kg.qa.resolve import ObjectIndex, Semantics
-from tsm_kg.topology.names import PlaceNames, edit_budget, key, singular_forms, typo_match
+from tsm_kg.topology.names import ORDINALS, PlaceNames, TypoIndex, edit_budget, key, singular_forms
 
 __all__ = ["INTENT_THRESHOLD", "K", "Reader", "Span", "grammar_words", "skeleton"]
 
@@ -84,6 +84,11 @@ def grammar_words() -> frozenset[str]:
         if type(pattern).__name__ == "PatternStr":
             words.update(pattern.value.split())
     return frozenset(words)
+
+
+@cache
+def _keyword_typos() -> TypoIndex:
+    return TypoIndex({w: w for w in grammar_words() if len(w) >= 4})
 
 
 #: Common words that are never read as a misspelt name.
@@ -166,9 +171,10 @@ class Reader:
         self._things = (known | {w for w in THINGS if w not in _COMMON}) - set(self._places)
         # Typos are read only as names of this map: the household words of THINGS and the kinds of place
         # a map lacks are too many, and too near common words ("work" is one edit from "fork").
-        self._typo_names: dict[str, str] = {p: "place" for p, kind in self._places.items()
-                                            if kind in ("node", "category", "map") and edit_budget(p) > 0}
-        self._typo_names.update({t: "thing" for t in known - set(self._places) if edit_budget(t) > 0})
+        typo_names: dict[str, str] = {p: "place" for p, kind in self._places.items()
+                                      if kind in ("node", "category", "map") and edit_budget(p) > 0}
+        typo_names.update({t: "thing" for t in known - set(self._places) if edit_budget(t) > 0})
+        self._typo_index = TypoIndex(typo_names)
         self._longest = max((len(p.split()) for p in (*self._places, *self._things)), default=1)
 
     # ------------------------------------------------------------------ reading
@@ -211,7 +217,7 @@ class Reader:
             if w in known or w in _COMMON or len(w) < 4 or w.isdigit() or w in _real_words() or self._is_name(w):
                 out.append(w)
                 continue
-            hit = typo_match(w, {k: k for k in known if len(k) >= 4})
+            hit = _keyword_typos().match(w)
             out.append(str(hit[1]) if hit is not None else w)
         return " ".join(out)
 
@@ -223,7 +229,7 @@ class Reader:
         parts = words.split()
         if parts[0] in _COMMON or parts[-1] in _COMMON or all(p in _real_words() for p in parts):
             return None
-        hit = typo_match(words, self._typo_names)
+        hit = self._typo_index.match(words)
         return str(hit[1]) if hit is not None else None
 
     def spans(self, text: str) -> list[Span]:
@@ -256,8 +262,11 @@ class Reader:
             return "thing"
         if " " not in k and (k in grammar_words() or len(k) < 4):
             return None
-        if not k.isdigit() and self.names.resolve(k).status in ("found", "ambiguous") and self.names.resolve(k).how != "typo":
-            return "place"
+        parts = k.split()
+        if len(parts) > 1 and (parts[0] in ORDINALS or parts[0] == "other" or parts[-1].isdigit()):
+            m = self.names.exact(k)  # "second bedroom", "bedroom number 2", "other bedroom"
+            if m is not None and m.status in ("found", "ambiguous", "no_here", "unknown"):
+                return "place"
         return self._typo(k)
 
     def classify(self, text: str) -> Intent | None:

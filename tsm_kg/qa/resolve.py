@@ -54,7 +54,7 @@ from typing import Any
 from tsm_kg.model import TSM
 from tsm_kg.qa import purpose as purposes
 from tsm_kg.qa.lexicon import SYNONYMS, THINGS, synonym_table
-from tsm_kg.topology.names import PlaceMatch, PlaceNames, compact, key, singular_forms, typo_match
+from tsm_kg.topology.names import PlaceMatch, PlaceNames, TypoIndex, compact, key, singular_forms
 
 __all__ = ["PURPOSE_THRESHOLD", "SIMILARITY_THRESHOLD", "ObjectIndex", "ObjectMatch", "PurposeMatch", "Semantics",
            "similarity_enabled"]
@@ -187,7 +187,7 @@ class ObjectIndex:
             k = key(lbl)
             self._by_key.setdefault(k, lbl)
             self._by_key.setdefault(compact(k), lbl)
-        self._typo_names: dict[str, str] | None = None
+        self._typo_index: TypoIndex | None = None
 
     # ------------------------------------------------------------------ the rules without a model
 
@@ -238,8 +238,8 @@ class ObjectIndex:
                                took=obj.took)
         return None
 
-    def _typos(self) -> dict[str, str]:
-        if self._typo_names is None:
+    def _typos(self) -> TypoIndex:
+        if self._typo_index is None:
             names: dict[str, str] = {}
             for lbl in self.labels:
                 k = key(lbl)
@@ -250,14 +250,14 @@ class ObjectIndex:
                 if target is not None:
                     for w in group:
                         names.setdefault(w, target)
-            self._typo_names = names
-        return self._typo_names
+            self._typo_index = TypoIndex(names)
+        return self._typo_index
 
     def _typo(self, words: str) -> ObjectMatch | None:
         k = _strip_determiners(key(words))
         if k in THINGS or (singular_forms(k) and singular_forms(k)[0] in THINGS):
             return None  # a real word for another thing is no typo
-        hit = typo_match(k, self._typos())
+        hit = self._typos().match(k)
         if hit is None:
             return None
         name, label, _ = hit

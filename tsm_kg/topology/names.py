@@ -59,7 +59,8 @@ from tsm_kg.errors import UnknownNodeError
 from tsm_kg.model import TSM, TopoMap
 
 __all__ = [
-    "ABSENT_KINDS", "ORDINALS", "ROOM_SYNONYMS", "WHOLE_MAP", "PlaceMatch", "PlaceNames", "edit_budget", "key",
+    "ABSENT_KINDS", "ORDINALS", "ROOM_SYNONYMS", "WHOLE_MAP", "PlaceMatch", "PlaceNames", "TypoIndex", "edit_budget",
+    "key",
     "natural", "singular_forms", "typo_match",
 ]
 
@@ -194,7 +195,8 @@ def typo_match(words: str, names: Mapping[str, Hashable]) -> tuple[str, Hashable
     "hosue" is one edit from "house"); each name allows :func:`edit_budget`
     edits and the words must carry the same digits. When names of two
     different meanings are both within their budget the words are no typo of
-    either: that would be a guess.
+    either: that would be a guess. For many look-ups in one table, keep a
+    :class:`TypoIndex`.
 
     >>> typo_match("kitchn", {"kitchen": "room_1", "kitchen 1": "room_1"})
     ('kitchen', 'room_1', 1)
@@ -203,27 +205,38 @@ def typo_match(words: str, names: Mapping[str, Hashable]) -> tuple[str, Hashable
     >>> typo_match("bat", {"bed": "bed", "cat": "cat"}) is None
     True
     """
-    from rapidfuzz.distance import OSA
+    return TypoIndex(names).match(words)
 
-    k = key(words)
-    if not k or len(k) > 60:
-        return None
-    digits = _digits(k)
-    found: dict[Hashable, tuple[int, str]] = {}
-    for name, meaning in names.items():
-        budget = min(edit_budget(name), edit_budget(k))
-        if budget == 0 or abs(len(name) - len(k)) > budget or _digits(name) != digits:
-            continue
-        d = OSA.distance(k, name, score_cutoff=budget)
-        if d > budget or d == 0:
-            continue
-        best = found.get(meaning)
-        if best is None or d < best[0]:
-            found[meaning] = (d, name)
-    if len(found) != 1:
-        return None
-    meaning, (d, name) = next(iter(found.items()))
-    return name, meaning, d
+
+class TypoIndex:
+    """A table of known names prepared for :func:`typo_match` look-ups (the distances run in rapidfuzz's C loop)."""
+
+    def __init__(self, names: Mapping[str, Hashable]) -> None:
+        self._names = dict(names)
+        self._choices = [n for n in self._names if edit_budget(n) > 0]
+
+    def match(self, words: str) -> tuple[str, Hashable, int] | None:
+        """As :func:`typo_match` over this table."""
+        from rapidfuzz import process
+        from rapidfuzz.distance import OSA
+
+        k = key(words)
+        if not k or len(k) > 60 or edit_budget(k) == 0:
+            return None
+        digits = _digits(k)
+        found: dict[Hashable, tuple[int, str]] = {}
+        for name, d, _ in process.extract(k, self._choices, scorer=OSA.distance, score_cutoff=edit_budget(k),
+                                          limit=None, processor=None):
+            if d == 0 or d > min(edit_budget(name), edit_budget(k)) or _digits(name) != digits:
+                continue
+            meaning = self._names[name]
+            best = found.get(meaning)
+            if best is None or d < best[0]:
+                found[meaning] = (int(d), name)
+        if len(found) != 1:
+            return None
+        meaning, (d, name) = next(iter(found.items()))
+        return name, meaning, d
 
 
 # --------------------------------------------------------------------------- places
@@ -294,7 +307,7 @@ class PlaceNames:
                 for w in words:
                     for form in (w, *singular_forms(w)):
                         self._category_words.setdefault(form, cat)
-        self._typo_names: dict[str, Hashable] | None = None
+        self._typo_index: TypoIndex | None = None
 
     def _add_name(self, name: str, node_id: str) -> None:
         k = key(name)
@@ -371,13 +384,23 @@ class PlaceNames:
         m = self._exact(words, k, here)
         if m is not None:
             return m
-        typo = typo_match(k, self._typos())
+        typo = self._typos().match(k)
         if typo is not None:
             name, _, _ = typo
             m = self._exact(words, name, here)
             if m is not None and m.status in ("found", "ambiguous", "map", "absent"):
                 return PlaceMatch(words, m.status, m.node, m.candidates, (), m.category, "typo", name, m.reason)
         return PlaceMatch(words, "unknown", nearest=self.nearest(words))
+
+    def exact(self, words: str, here: str | None = None) -> PlaceMatch | None:
+        """The rules of :meth:`resolve` but typos: a match, or ``None`` where only a typo could match."""
+        t = self.topo
+        if words in t.rooms or words in t.doors:
+            return PlaceMatch(words, "found", node=words, how="id")
+        k = _strip_determiners(key(words))
+        if not k or k == "here":
+            return None
+        return self._exact(words, k, here)
 
     def _exact(self, words: str, k: str, here: str | None) -> PlaceMatch | None:
         """The rules that need no typo: loose names, whole map, ordinals, categories, absent kinds."""
@@ -446,13 +469,13 @@ class PlaceNames:
         forms = singular_forms(cat)
         return next((f for f in forms if f.endswith("s") and len(f) > len(cat)), cat + "s")
 
-    def _typos(self) -> dict[str, Hashable]:
+    def _typos(self) -> TypoIndex:
         """Every name a typo may be read as -> what it means (nodes, a category, the map, an absent kind).
 
         A category of one room means that room, so that its label and its
         category word count as one meaning.
         """
-        if self._typo_names is None:
+        if self._typo_index is None:
             names: dict[str, Hashable] = {}
             for name, ids in self._loose.items():
                 names.setdefault(name, ("node", tuple(ids)))
@@ -464,8 +487,8 @@ class PlaceNames:
             for word in ABSENT_KINDS:  # short ones are too near common words ("lift", "life") to take typos
                 if self.category(word) is None and len(word) >= 6:
                     names.setdefault(word, ("absent", word))
-            self._typo_names = names
-        return self._typo_names
+            self._typo_index = TypoIndex(names)
+        return self._typo_index
 
     def nearest(self, words: str, n: int = 3) -> tuple[str, ...]:
         """The room labels closest in spelling to ``words``, best first."""
