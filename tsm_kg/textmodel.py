@@ -279,24 +279,25 @@ class Encoder:
 
         texts = list(texts)
         out = np.zeros((len(texts), DIM), np.float32)
-        todo = [i for i, t in enumerate(texts) if t not in self._cache]
-        if todo:
-            for start in range(0, len(todo), 64):
-                chunk = todo[start : start + 64]
-                encodings = self._tokenizer.encode_batch([texts[i] for i in chunk])
-                n = max(len(e.ids) for e in encodings)
-                ids = np.zeros((len(chunk), n), np.int64)
-                mask = np.zeros((len(chunk), n), np.int64)
-                for row, e in enumerate(encodings):
-                    ids[row, : len(e.ids)] = e.ids
-                    mask[row, : len(e.ids)] = 1
-                vectors = self._session.run(["embedding"], {"input_ids": ids, "attention_mask": mask})[0]
-                if len(self._cache) > 8192:
-                    self._cache.clear()
-                for row, i in enumerate(chunk):
-                    self._cache[texts[i]] = vectors[row]
+        # each call keeps its own vectors, so that another thread clearing the cache cannot take them away
+        mine: dict[str, Any] = {t: v for t in texts if (v := self._cache.get(t)) is not None}
+        todo = [t for t in dict.fromkeys(texts) if t not in mine]
+        for start in range(0, len(todo), 64):
+            chunk = todo[start : start + 64]
+            encodings = self._tokenizer.encode_batch(chunk)
+            n = max(len(e.ids) for e in encodings)
+            ids = np.zeros((len(chunk), n), np.int64)
+            mask = np.zeros((len(chunk), n), np.int64)
+            for row, e in enumerate(encodings):
+                ids[row, : len(e.ids)] = e.ids
+                mask[row, : len(e.ids)] = 1
+            vectors = self._session.run(["embedding"], {"input_ids": ids, "attention_mask": mask})[0]
+            mine.update(zip(chunk, vectors))
+        if len(self._cache) > 8192:
+            self._cache.clear()
+        self._cache.update(mine)
         for i, t in enumerate(texts):
-            out[i] = self._cache[t]
+            out[i] = mine[t]
         return out
 
 

@@ -98,7 +98,7 @@ def test_main_in_process(tsm_path, capsys):
     assert "ambiguous" in capsys.readouterr().err
 
 
-HEAVY = ("torch", "sentence_transformers", "rdflib", "cv2", "matplotlib", "scipy")
+HEAVY = ("torch", "sentence_transformers", "rdflib", "cv2", "matplotlib", "scipy", "onnxruntime", "tokenizers")
 
 
 def test_route_on_the_demo_house_imports_nothing_heavy():

@@ -572,12 +572,24 @@ def _thing_in(s: Session, words: str | None, room_words: str | None) -> tuple[Ob
     return m, _restrict(m.rooms, rooms)
 
 
+def _none_there(s: Session, label: str, rooms: Sequence[str] | None) -> Answer | None:
+    """"I know of no table in kitchen_1." where the rooms asked about hold no object of the label."""
+    if rooms is None:
+        return None
+    if any(o.label == label for r in rooms for o in s.tsm.rooms[r].scene_graph.objects):
+        return None
+    return s.answer(f"I know of no {phrase.word(label)}{_in_rooms(s, rooms)}.", [])
+
+
 def answer_objects_on(s: Session) -> Answer:
     got = _thing_in(s, s.intent.object, s.intent.room)
     if isinstance(got, Answer):
         return got
     m, rooms = got
     assert m.label is not None
+    none = _none_there(s, m.label, rooms)
+    if none is not None:
+        return none
     rows = _object_rows(s.select_in("objects_on_label", rooms, targetLabel=m.label))
     where = _in_rooms(s, rooms)
     if not rows:
@@ -700,7 +712,8 @@ def answer_relation(s: Session) -> Answer:
     if not m.found:
         return _object_failure(s, m)
     assert m.label is not None
-    return _relation(s, intent.predicate, m.label, _restrict(m.rooms, rooms))
+    rooms = _restrict(m.rooms, rooms)
+    return _none_there(s, m.label, rooms) or _relation(s, intent.predicate, m.label, rooms)
 
 
 def _purpose_rooms(s: Session, pm: PurposeMatch, place_words: str | None) -> Answer:

@@ -235,6 +235,22 @@ def _strip_trailing(words: list[str]) -> list[str]:
 # --------------------------------------------------------------------------- parsing
 
 
+class _WholeWords:
+    """A lark post-lexer that only asks for WORD in every parser state.
+
+    The contextual lexer tries only the terminals a state accepts; where WORD
+    is not among them a keyword matched the start of a longer word ("list0"
+    read as "list" then "0", "whereis" as "where is"). With WORD always tried,
+    lark's rule of keywords (a word equal to a keyword is that keyword) applies
+    to whole words only.
+    """
+
+    always_accept = ("WORD",)
+
+    def process(self, stream: Any) -> Any:
+        return stream
+
+
 @cache
 def parser() -> Any:
     """The grammar's LALR parser (built once; lark caches the analysis on disk where it can)."""
@@ -245,6 +261,7 @@ def parser() -> Any:
         path.read_text(encoding="utf-8"),
         parser="lalr",
         lexer="contextual",
+        postlex=_WholeWords(),
         cache=True,
         maybe_placeholders=False,
     )

@@ -183,7 +183,9 @@ def restate(intent: object) -> str:
     if name == "count":
         return f"how many {thing}{room}"
     if name == "exists":
-        return f"whether there is {'somewhere to ' if get('purpose') else 'a '}{thing}{room}"
+        if get("purpose"):
+            return f"is there somewhere to {thing}{room}"
+        return f"{'are' if thing.endswith('s') else 'is'} there {thing}{room}"
     if name == "list_rooms":
         return f"which {get('category') or 'rooms'} there are"
     if name == "describe":
