@@ -137,3 +137,16 @@ def test_a_fallback_question_loads_the_light_runtime_not_torch():
     answer, imports = p.stdout.splitlines()
     assert imports == "['onnxruntime']"
     assert json.loads(answer)["intent"] == "where"
+
+
+@pytest.mark.embeddings
+def test_the_fallback_on_another_house(km):
+    """The bank's vectors were made on the demo house; the hand-made house has other rooms and labels."""
+    for name in MODEL:
+        pytest.importorskip(name)
+    a = km.ask("any idea where my mug is")
+    assert (a.intent, sorted(r["room"] for r in a.results)) == ("where", ["room_1", "room_5"])
+    b = km.ask("hw many chiars r in the kitchn")
+    assert (b.intent, b.results) == ("count", {"count": 2})
+    c = km.ask("I'm in the kitchen, where's the wardrobe then")
+    assert (c.intent, [r["room"] for r in c.results]) == ("where", ["room_4"])

@@ -77,3 +77,18 @@ def test_purpose_questions_keep_their_intents(demo_km):
     cook = demo_km.ask("where could I cook")
     assert [r["room"] for r in cook.results] == ["room_1"]
     assert cook.answer == "To cook: the oven in kitchen_1 (room_1)."
+
+
+def test_the_same_questions_on_another_house(km):
+    """The hand-made house of conftest.py: other rooms, other labels, other relations."""
+    sleep = km.ask("where can I sleep")
+    assert sorted(r["room"] for r in sleep.results) == ["room_3", "room_4"]
+    seats = km.ask("how many people can sit at the kitchn table")
+    assert (seats.intent, seats.results) == ("count", {"count": 2})  # the two chairs next to obj_1
+    assert sorted(r["object"] for r in km.ask("what is on the kitchen table").results) == ["obj_5", "obj_6"]
+    assert [r["room"] for r in km.ask("which rooms have somewhere to hang clothes").results] == ["room_4"]
+    tv = km.ask("where can I watch tv")
+    assert [r["room"] for r in tv.results] == ["room_5"]
+    assert tv.answer == "To watch tv: the tv and the sofa in living_room_1 (room_5)."
+    assert km.ask("is there somewhere to cook").results == {"exists": True}  # the kitchen itself serves cooking
+    assert km.ask("how do i get to the other bedroom", here="bedroom_1").results["nodes"][-1] == "room_4"

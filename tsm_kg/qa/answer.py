@@ -440,9 +440,10 @@ def _serving_rooms(s: Session, a: Affordance, rooms: tuple[str, ...] | None, *, 
 
 
 def _servers(s: Session, a: Affordance, room: str) -> list[str]:
-    """The labels in ``room`` that serve ``a`` (for saying why a room serves it)."""
-    have = {o.label for o in s.tsm.rooms[room].scene_graph.objects}
-    return [lbl for lbl in have if lbl in a.labels or key(lbl) in a.labels or key(lbl) in a.also]
+    """The labels in ``room`` that serve ``a``, then those named beside them (for saying why a room serves it)."""
+    have = list(dict.fromkeys(o.label for o in s.tsm.rooms[room].scene_graph.objects))
+    order = {w: i for i, w in enumerate((*a.labels, *a.also))}
+    return sorted((lbl for lbl in have if key(lbl) in order), key=lambda lbl: order[key(lbl)])
 
 
 def _purpose_of(s: Session, words: str | None, *, similarity: bool = True) -> tuple[PurposeMatch | None, str | None]:
