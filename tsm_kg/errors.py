@@ -69,3 +69,15 @@ class ServerError(TsmError):
 
 class PushError(TsmError):
     """A Graph Store request failed: names the URL and the HTTP status (or the network error)."""
+
+
+class BagError(FormatError):
+    """A ROS bag cannot be read or lacks what an import needs: names the bag, topic, frame or message."""
+
+
+class DetectionsError(FormatError):
+    """A folder of detector outputs (FORMATS.md 9) is malformed: names the file, entry and field."""
+
+
+class DsgError(FormatError):
+    """A Spark-DSG scene graph file cannot be read or turned into a TSM: names the file and node."""
