@@ -21,8 +21,8 @@ file itself, so a config can sit beside its inputs and be moved with them::
 
 Exactly one of ``rooms:`` and ``exploration:`` must be given. In a detector
 mapping, ``name`` picks the backend and every other key is passed to it as
-an option; the values of ``weights`` and ``classes`` are paths, resolved
-like every other path. The ``perception:`` keys are checked against
+an option; the values of ``weights``, ``classes``, ``model`` (files) and
+``path`` (a folder) are paths, resolved like every other path. The ``perception:`` keys are checked against
 :class:`~tsm_kg.perception.pipeline.PerceptionParams` when the build starts
 (:func:`tsm_kg.build.build`), not here, so that reading a config imports
 nothing of perception. Reading is strict: an unknown key, a missing key, a
@@ -68,8 +68,8 @@ MODE_EXPLORATION = "exploration"
 
 _TOP_KEYS = ("topology", "rooms", "exploration", "detector", "perception", "name", "robot_radius")
 _EXPLORATION_KEYS = ("video", "log", "robot_speed", "log_interval", "fps")
-#: Detector options whose values are paths (resolved against the config's folder).
-PATH_OPTIONS = ("weights", "classes")
+#: Detector options whose values are paths (resolved against the config's folder): key -> "file" or "dir".
+PATH_OPTIONS = {"weights": "file", "classes": "file", "model": "file", "path": "dir"}
 
 
 @dataclass(frozen=True)
@@ -223,7 +223,7 @@ def _detector(src: Path, base: Path, raw: Any) -> DetectorConfig:
         if key == "name":
             continue
         if key in PATH_OPTIONS:
-            value = str(_path(src, base, f"detector.{key}", value, want="file"))
+            value = str(_path(src, base, f"detector.{key}", value, want=PATH_OPTIONS[key]))
         options[str(key)] = value
     return DetectorConfig(raw["name"], options)
 

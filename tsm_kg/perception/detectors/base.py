@@ -21,7 +21,7 @@ Examples
 >>> get_detector("no-such")  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-tsm_kg.errors.ConfigError: unknown detector 'no-such'; known detectors: always-empty, depthseg+classifier, fnet, scannet-labels, torch-rcnn
+tsm_kg.errors.ConfigError: unknown detector 'no-such'; known detectors: always-empty, depthseg+classifier, detections, fnet, scannet-labels, torch-rcnn
 >>> _REGISTRY.pop("always-empty") is Empty
 True
 """
@@ -63,6 +63,7 @@ _BUILTIN: dict[str, str] = {
     "scannet-labels": "tsm_kg.perception.detectors.scannet_labels",
     "torch-rcnn": "tsm_kg.perception.detectors.torchvision_model",
     "depthseg+classifier": "tsm_kg.perception.detectors.depthseg",
+    "detections": "tsm_kg.perception.detectors.detections",
 }
 
 #: Registered backends: name -> factory (a class or function taking the options).
