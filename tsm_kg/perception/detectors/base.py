@@ -21,7 +21,7 @@ Examples
 >>> get_detector("no-such")  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-tsm_kg.errors.ConfigError: unknown detector 'no-such'; known detectors: always-empty, depthseg+classifier, detections, fnet, scannet-labels, torch-rcnn
+tsm_kg.errors.ConfigError: unknown detector 'no-such'; known detectors: always-empty, depthseg+classifier, detections, fnet, onnx, scannet-labels, torch-rcnn
 >>> _REGISTRY.pop("always-empty") is Empty
 True
 """
@@ -64,6 +64,7 @@ _BUILTIN: dict[str, str] = {
     "torch-rcnn": "tsm_kg.perception.detectors.torchvision_model",
     "depthseg+classifier": "tsm_kg.perception.detectors.depthseg",
     "detections": "tsm_kg.perception.detectors.detections",
+    "onnx": "tsm_kg.perception.detectors.onnx_model",
 }
 
 #: Registered backends: name -> factory (a class or function taking the options).
