@@ -272,7 +272,7 @@ def test_frames_intrinsics_and_poses_come_back(name, rec, imported):
     stamps = read_timestamps(result.out_dir / "timestamps.txt")
     worst = 0.0
     for frame, (i, stamp, jpeg, rgb, mm, pose) in zip(frames, rec.frames):
-        assert stamps[frame.index] == stamp * 1e-9
+        assert stamps[frame.index] == stamp / 1e9
         np.testing.assert_array_equal(frame.color, rgb)
         np.testing.assert_array_equal(np.rint(frame.depth * 1000).astype(np.uint16), mm)
         worst = max(worst, float(np.abs(frame.cam2world - pose).max()))
@@ -315,7 +315,7 @@ def test_import_report(rec, imported):
     assert report["depth_camera_info"] == "colour intrinsics scaled to the depth resolution"
     assert report["topics"]["/map"] == {"type": "nav_msgs/msg/OccupancyGrid", "messages": 2}
     assert report["map"]["messages"] == 2 and report["map"]["size"] == [rec.grid.width, rec.grid.height]
-    assert report["time_span"] == [rec.frames[0][1] * 1e-9, rec.frames[-1][1] * 1e-9]
+    assert report["time_span"] == [rec.frames[0][1] / 1e9, rec.frames[-1][1] / 1e9]
     assert imported["mcap"][1].report["format"] == "rosbag2-mcap"
     assert imported["ros1"][1].report["format"] == "rosbag1"
 

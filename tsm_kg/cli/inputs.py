@@ -1,9 +1,11 @@
-"""``tsm-kg import-bag``: a robot's recording in, as inputs a build reads.
+"""``tsm-kg import-bag``, ``export-dsg``, ``import-dsg``: recordings and Hydra scene graphs in and out.
 
 ::
 
     tsm-kg import-bag BAG -o DIR --rgb TOPIC --depth TOPIC [--camera-info TOPIC] [--map-topic /map]
                       [--map-frame map] [--camera-frame FRAME] [--base-frame base_link] [--max-dt 0.02]
+    tsm-kg export-dsg TSM -o graph.json
+    tsm-kg import-dsg graph.json [--map map.yaml] -o OUT
 
 Examples
 --------
@@ -66,6 +68,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bars; print only the output folder")
     p.set_defaults(func=_import_bag)
 
+    p = sub.add_parser(
+        "export-dsg",
+        help="write a TSM as a Spark-DSG scene graph (Hydra's format)",
+        description="Save a TSM as a spark_dsg DynamicSceneGraph with spark_dsg's own serialisation (format by "
+        "suffix: .json, .sparkdsg, .bson): objects with semantic labels, positions and bounding boxes; room and "
+        "door nodes as places with the navigation edges; rooms with labels; the building.",
+    )
+    p.add_argument("tsm", type=Path, metavar="TSM", help="a build folder, tsm.json or an RDF file of a TSM")
+    p.add_argument("-o", "--out", type=Path, required=True, metavar="GRAPH", help="scene graph file to write")
+    p.set_defaults(func=_export_dsg)
+
+    p = sub.add_parser(
+        "import-dsg",
+        help="read a Spark-DSG / Hydra scene graph into a TSM (doors from a map or from the places)",
+        description="Read rooms, objects and places of a Spark-DSG file into a TSM and write OUT (tsm.json, "
+        "tsm.ttl, import.json). Doors come from the file's own tsm metadata when it has it (a file export-dsg "
+        "wrote), else from --map (the free space segmented, regions given to rooms, openings between two "
+        "rooms' regions), else from where the rooms' places meet.",
+    )
+    p.add_argument("graph", type=Path, metavar="GRAPH", help="scene graph file (.json, .sparkdsg or .bson)")
+    p.add_argument("--map", type=Path, metavar="MAP.yaml", help="ROS map of the graph's world frame")
+    p.add_argument("-o", "--out", type=Path, required=True, metavar="OUT", help="folder to write")
+    p.add_argument("--ignore-metadata", action="store_true",
+                   help="infer doors and labels even where the file carries tsm metadata")
+    p.set_defaults(func=_import_dsg)
+
 
 def _import_bag(args: argparse.Namespace) -> int:
     from tsm_kg.io.rosbag import BagOptions, import_bag
@@ -78,4 +106,22 @@ def _import_bag(args: argparse.Namespace) -> int:
     )  # fmt: skip
     result = import_bag(args.bag, args.out, options, progress=not args.quiet)
     print(result.out_dir if args.quiet else result.format())
+    return 0
+
+
+def _export_dsg(args: argparse.Namespace) -> int:
+    from tsm_kg.io.dsg import export_dsg
+
+    tsm, path = export_dsg(args.tsm, args.out)
+    n_objects = sum(len(r.scene_graph.objects) for r in tsm.rooms.values())
+    print(f"wrote {path}: {len(tsm.rooms)} rooms, {n_objects} objects, {len(tsm.rooms) + len(tsm.doors)} places")
+    return 0
+
+
+def _import_dsg(args: argparse.Namespace) -> int:
+    from tsm_kg.topology.infer_doors import import_dsg
+
+    tsm, report = import_dsg(args.graph, args.out, map_yaml=args.map, use_metadata=not args.ignore_metadata)
+    print(f"wrote {args.out}: {report['rooms']} rooms, {report['doors']} doors (from the {report['doors_from']}), "
+          f"{report['objects']} objects, {len(tsm.edges)} edges")
     return 0

@@ -344,12 +344,17 @@ class TfBuffer:
                                     "samples": len(link._arrays()[0])}  # fmt: skip
             span = link.span()
             if span is not None:
-                item["span"] = [span[0] * 1e-9, span[1] * 1e-9]
+                item["span"] = [_seconds(span[0]), _seconds(span[1])]
             out.append(item)
         return out
 
 
 # --------------------------------------------------------------------------- message decoding
+
+
+def _seconds(ns: int) -> float:
+    """Nanoseconds as seconds; a division, so 10_100_000_000 ns reads 10.1, not 10.100000000000001."""
+    return ns / 1e9
 
 
 def _stamp_ns(header: Any) -> int:
@@ -637,7 +642,7 @@ def _connections(reader: Any, topic: str, types: Iterable[str], path: Path, what
 
 
 def _where(topic: str, stamp: int) -> str:
-    return f"topic {topic} message at {stamp * 1e-9:.9f} s"
+    return f"topic {topic} message at {_seconds(stamp):.9f} s"
 
 
 def _pair(color: Sequence[int], depth: Sequence[int], max_dt_ns: int) -> list[tuple[int, int]]:
@@ -853,7 +858,7 @@ def import_bag(
             (tmp / "intrinsic" / "intrinsic_color.txt").write_text(_intrinsic_file(K), encoding="utf-8")
             (tmp / "intrinsic" / "intrinsic_depth.txt").write_text(_intrinsic_file(depth_K), encoding="utf-8")
             times = [c_stamps[ci] for ci, _ in pairs]
-            (tmp / "timestamps.txt").write_text("".join(f"{t * 1e-9!r}\n" for t in times), encoding="utf-8")
+            (tmp / "timestamps.txt").write_text("".join(f"{_seconds(t)!r}\n" for t in times), encoding="utf-8")
             rows = _trajectory(tf, map_frame, base, times, opt.log_interval)
             if not rows:
                 raise BagError(f"{path}: the transforms from {map_frame!r} to the base frame {base!r} cover no "
@@ -880,10 +885,10 @@ def import_bag(
                     "color_unmatched": len(c_stamps) - len(pairs),
                     "depth_unmatched": len(stamps["depth"]) - len(pairs),
                     "max_dt": opt.max_dt,
-                    "largest_pair_dt": max(abs(c_stamps[ci] - stamps["depth"][di]) for ci, di in pairs) * 1e-9,
+                    "largest_pair_dt": _seconds(max(abs(c_stamps[ci] - stamps["depth"][di]) for ci, di in pairs)),
                     "color_format": opt.color_format,
                 },
-                "time_span": [times[0] * 1e-9, times[-1] * 1e-9],
+                "time_span": [_seconds(times[0]), _seconds(times[-1])],
                 "tf": {
                     "map_frame": map_frame,
                     "camera_frame": camera,
@@ -981,7 +986,7 @@ def _trajectory(tf: TfBuffer, map_frame: str, base: str, frame_times: Sequence[i
         T = tf.lookup(map_frame, base, t)
         if T is None:
             continue
-        rows.append((t * 1e-9, float(T[0, 3]), float(T[1, 3]), math.atan2(T[1, 0], T[0, 0])))
+        rows.append((_seconds(t), float(T[0, 3]), float(T[1, 3]), math.atan2(T[1, 0], T[0, 0])))
     seen: set[float] = set()
     unique = []
     for row in rows:  # the log's timestamps must increase; equal frame stamps give one row
