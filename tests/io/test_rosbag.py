@@ -526,3 +526,11 @@ def test_a_failed_import_keeps_the_old_folder(rec, imported, tmp_path):
     with pytest.raises(BagError):
         import_bag(_bad_bag(rec, tmp_path / "a", encoding="yuv422"), out, options("rgb8", "16UC1"), progress=False)
     assert sorted(p.relative_to(out) for p in out.rglob("*")) == before
+
+
+def test_slerp_of_a_small_turn_is_exact():
+    """A 0.01 rad turn over 5 s, asked at 1 s: 0.002 rad to rounding (a linear blend would be off by ~1e-9)."""
+    q0 = Rotation.from_euler("z", 0.1).as_quat()
+    q1 = Rotation.from_euler("z", 0.11).as_quat()
+    got = Rotation.from_quat(slerp(q0, q1, 0.2)).as_euler("xyz")[2]
+    assert abs(got - 0.102) < 1e-15

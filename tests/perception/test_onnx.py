@@ -9,7 +9,7 @@ import pytest
 
 from tsm_kg.errors import ModelError
 from tsm_kg.perception.detectors import get_detector
-from tsm_kg.perception.detectors.onnx_model import OnnxDetector, export_torch_rcnn
+from tsm_kg.perception.detectors.onnx_model import OnnxDetector, export_torch_rcnn, match_outputs
 
 onnx = pytest.importorskip("onnx")
 from onnx import TensorProto, helper, numpy_helper  # noqa: E402
@@ -57,12 +57,24 @@ def test_onnxruntime_agrees_with_torch(rcnn):
             boxes, labels, probs = (t.numpy() for t in rcnn.model(torch.from_numpy(x)))
         ob, ol, os_, op = sess.run(None, {"image": x})
         assert ob.shape == boxes.shape and len(boxes) > 5
+        # detections in the same order here (distinct scores); match_outputs pairs them either way
         np.testing.assert_array_equal(ol, labels)
         assert np.abs(ob - boxes).max() <= 1e-4
         assert np.abs(op - probs).max() <= 1e-4
         assert np.abs(os_ - probs[np.arange(len(labels)), labels]).max() <= 1e-4
+        assert match_outputs((boxes, labels, probs), (ob, ol, os_, op)).tolist() == list(range(len(boxes)))
         compared += len(boxes)
     assert compared > 20
+
+
+def test_match_outputs_pairs_near_ties_and_refuses_a_wrong_box():
+    boxes = np.array([[0, 0, 2, 2], [5, 5, 7, 7]], np.float32)
+    labels = np.array([1, 1])
+    probs = np.array([[0.1, 0.9], [0.1, 0.9]], np.float32)
+    swapped = (boxes[::-1], labels[::-1], probs[::-1, 1], probs[::-1])
+    assert match_outputs((boxes, labels, probs), swapped).tolist() == [1, 0]
+    moved = (boxes + np.float32(1e-3), labels, probs[:, 1], probs)
+    assert match_outputs((boxes, labels, probs), moved) is None
 
 
 def test_the_onnx_backend_detects_as_torch_rcnn_does(rcnn):

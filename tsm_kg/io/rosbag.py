@@ -149,21 +149,21 @@ def quaternion_matrix(q: Sequence[float]) -> np.ndarray:
 def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
     """Spherical linear interpolation of unit quaternions ``(x, y, z, w)`` at fraction ``s`` in [0, 1].
 
-    ``q`` and ``-q`` are one rotation: the shorter arc is taken. Nearly equal
-    quaternions are interpolated linearly (and renormalised), where the
-    sine of the angle would lose precision.
+    ``q`` and ``-q`` are one rotation: the shorter arc is taken. The angle
+    between the two is measured as ``2 atan2(|q1 - q0|, |q1 + q0|)``, which
+    stays exact for nearly equal quaternions (``acos`` of their dot product
+    does not), so small turns are slerped too rather than approximated.
     """
     q0 = np.asarray(q0, dtype=np.float64)
     q1 = np.asarray(q1, dtype=np.float64)
-    dot = float(np.dot(q0, q1))
-    if dot < 0.0:
-        q1, dot = -q1, -dot
-    if dot > 0.9995:
-        q = q0 + s * (q1 - q0)
-        return q / np.linalg.norm(q)
-    theta = math.acos(min(1.0, dot))
-    sin = math.sin(theta)
-    return (math.sin((1.0 - s) * theta) / sin) * q0 + (math.sin(s * theta) / sin) * q1
+    if float(np.dot(q0, q1)) < 0.0:
+        q1 = -q1
+    omega = 2.0 * math.atan2(float(np.linalg.norm(q1 - q0)), float(np.linalg.norm(q1 + q0)))
+    if omega < 1e-12:
+        return q0.copy()
+    sin = math.sin(omega)
+    q = (math.sin((1.0 - s) * omega) / sin) * q0 + (math.sin(s * omega) / sin) * q1
+    return q / np.linalg.norm(q)
 
 
 def _transform(translation: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -57,6 +57,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -65,7 +66,7 @@ from tsm_kg.errors import ModelError
 from tsm_kg.perception.detection import Detection, FrameDetections
 from tsm_kg.perception.detectors.base import register
 
-__all__ = ["OnnxDetector", "nms", "export_torch_rcnn", "LAYOUTS", "RESIZES"]
+__all__ = ["OnnxDetector", "nms", "export_torch_rcnn", "match_outputs", "LAYOUTS", "RESIZES"]
 
 LAYOUTS = ("torchvision", "yolo")
 RESIZES = ("letterbox", "stretch", "shorter", "none")
@@ -484,6 +485,32 @@ def export_torch_rcnn(
     return out
 
 
+def match_outputs(want: Sequence[np.ndarray], got: Sequence[np.ndarray], tol: float = 1e-4) -> np.ndarray | None:
+    """Row ``k`` of ``got`` (boxes, labels, ..., probs) matching row ``k`` of ``want`` (boxes, labels, probs), or None.
+
+    Detections whose scores differ by rounding (an untrained model gives many
+    such) may come out in either order from the two runtimes; each wanted
+    detection is paired with an unused one of the same label whose box and
+    class distribution are within ``tol``, and the answer is the pairing.
+    """
+    boxes, labels, probs = (np.asarray(v) for v in want)
+    g_boxes, g_labels, g_probs = np.asarray(got[0]), np.asarray(got[1]), np.asarray(got[-1])
+    if g_boxes.shape != boxes.shape or g_probs.shape != probs.shape:
+        return None
+    used = np.zeros(len(g_boxes), bool)
+    order = np.empty(len(boxes), np.int64)
+    for i in range(len(boxes)):
+        close = (~used) & (g_labels == labels[i])
+        close &= np.abs(g_boxes - boxes[i]).max(axis=1, initial=0) <= tol
+        close &= np.abs(g_probs - probs[i]).max(axis=1, initial=0) <= tol
+        hits = np.flatnonzero(close)
+        if hits.size == 0:
+            return None
+        order[i] = hits[0]
+        used[hits[0]] = True
+    return order
+
+
 def _check_export(model: Any, data: bytes, x: Any, weights: Path) -> None:
     import onnxruntime as ort
     import torch
@@ -491,11 +518,9 @@ def _check_export(model: Any, data: bytes, x: Any, weights: Path) -> None:
     with torch.inference_mode():
         want = [t.numpy() for t in model(x)]
     got = ort.InferenceSession(data, providers=["CPUExecutionProvider"]).run(None, {"image": x.numpy()})
-    boxes, labels, probs = want
-    ok = got[0].shape == boxes.shape and np.array_equal(got[1], labels)
-    ok = ok and np.abs(got[0] - boxes).max(initial=0) <= 1e-4 and np.abs(got[3] - probs).max(initial=0) <= 1e-4
-    if not ok:
-        raise ModelError(f"the ONNX export of {weights} disagrees with the torch model on the example image")
+    if match_outputs(want, got) is None:
+        raise ModelError(f"the ONNX export of {weights} disagrees with the torch model on the example image "
+                         f"(torch {len(want[0])} detections, onnxruntime {len(got[0])})")
 
 
 class _ExportedRcnn:
