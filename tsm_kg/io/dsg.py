@@ -260,6 +260,9 @@ def write_dsg(tsm: TSM, path: str | os.PathLike[str]) -> Path:
     os.close(fd)
     try:
         g.save(tmp, include_mesh=False)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp made it private; the graph is an ordinary output file
         os.replace(tmp, out)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

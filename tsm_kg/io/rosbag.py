@@ -625,6 +625,14 @@ def _topic_table(reader: Any) -> dict[str, dict[str, Any]]:
 
 
 def _namespace_sibling(topic: str, name: str) -> str:
+    """``name`` in the namespace of an image topic, as image_transport pairs a camera_info with its image.
+
+    >>> _namespace_sibling("/camera/color/image_raw/compressed", "camera_info")
+    '/camera/color/camera_info'
+    """
+    for transport in ("/compressed", "/compressedDepth"):
+        if topic.endswith(transport):
+            topic = topic[: -len(transport)]
     head = topic.rsplit("/", 1)[0]
     return f"{head}/{name}" if head else f"/{name}"
 
