@@ -66,7 +66,7 @@ def test_import_bag(tmp_path, capsys):
     assert main(["import-bag", bag, "-o", str(out), "--rgb", "/cam/image", "--depth", "/depth/image",
                  "--color-format", "png"]) == 0  # fmt: skip
     text = capsys.readouterr().out
-    assert "imported" in text and "2 frames (0 without a pose)" in text and "map -> base_link -> cam" in text
+    assert "imported" in text and "2 frames (0 without a pose, 0 corrupt)" in text and "map -> base_link -> cam" in text
     assert sorted(p.name for p in out.iterdir()) == ["color", "depth", "import.json", "intrinsic", "pose",
                                                      "timestamps.txt", "trajectory.csv"]  # fmt: skip
     assert (out / "pose" / "1.txt").read_text().split()[3] == "1.0"  # the camera 1 m along x at the second frame

@@ -534,3 +534,25 @@ def test_slerp_of_a_small_turn_is_exact():
     q1 = Rotation.from_euler("z", 0.11).as_quat()
     got = Rotation.from_quat(slerp(q0, q1, 0.2)).as_euler("xyz")[2]
     assert abs(got - 0.102) < 1e-15
+
+
+def test_a_corrupt_image_is_skipped_and_counted(rec, tmp_path):
+    """Three JPEG frames, the middle one cut short: two frames imported, numbered 0 and 2, one counted corrupt."""
+    from tsm_kg.io.scannet import ScanNetSequence
+
+    w = BagWriter(tmp_path / "cut", "db3")
+    w.camera_info("/camera/color/camera_info", T0, CAMERA, rec.K, (rec.frames[0][3].shape[1], rec.frames[0][3].shape[0]))
+    w.tf("/tf_static", T0, [("map", "base_link", np.eye(4)), ("base_link", CAMERA, rec.frames[0][5])])
+    for k, (_, stamp, jpeg, _, mm, _) in enumerate(rec.frames[:3]):
+        w.compressed("/camera/color/image_raw/compressed", stamp, CAMERA, jpeg[: len(jpeg) // 2] if k == 1 else jpeg,
+                     "jpeg")  # fmt: skip
+        w.image("/camera/depth/image_raw", stamp, CAMERA, mm, "16UC1")
+    w.close()
+    result = import_bag(tmp_path / "cut", tmp_path / "out", options("jpeg", "16UC1"), progress=False)
+    assert (result.report["frames"]["written"], result.report["frames"]["corrupt"]) == (2, 1)
+    assert sorted(p.name for p in (tmp_path / "out" / "color").iterdir()) == ["0.jpg", "2.jpg"]
+    seq = ScanNetSequence(tmp_path / "out", prefetch=0)
+    frames = list(seq)
+    assert [f.index for f in frames] == [0, 2]
+    assert [f.timestamp for f in frames] == [rec.frames[0][1] / 1e9, rec.frames[2][1] / 1e9]
+    np.testing.assert_allclose(frames[1].cam2world, rec.frames[0][5], atol=1e-12)  # through a quaternion

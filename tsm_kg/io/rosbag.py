@@ -255,6 +255,7 @@ class TfBuffer:
     def __init__(self) -> None:
         self._links: dict[tuple[str, str], _Link] = {}
         self._neighbours: dict[str, set[tuple[str, str]]] = {}
+        self._chains: dict[tuple[str, str], list[tuple[str, str, bool]] | None] = {}
         self.counts = {"static": 0, "dynamic": 0}
 
     def add(
@@ -270,6 +271,7 @@ class TfBuffer:
         """Add one transform sample (``rotation`` as ``(x, y, z, w)``)."""
         parent, child = _frame(parent), _frame(child)
         key = (parent, child)
+        self._chains.clear()
         link = self._links.get(key)
         if link is None:
             link = self._links[key] = _Link(parent, child, static)
@@ -297,6 +299,11 @@ class TfBuffer:
         ``forward`` is True where the chain walks from parent to child.
         """
         target, source = _frame(target), _frame(source)
+        if (target, source) not in self._chains:
+            self._chains[(target, source)] = self._search(target, source)
+        return self._chains[(target, source)]
+
+    def _search(self, target: str, source: str) -> list[tuple[str, str, bool]] | None:
         if target == source:
             return []
         if target not in self._neighbours or source not in self._neighbours:
@@ -367,35 +374,41 @@ def _stamp_ns(header: Any) -> int:
     return int(sec) * 1_000_000_000 + int(nsec)
 
 
-def _raw_pixels(msg: Any, channels: int, dtype: str, where: str) -> np.ndarray:
+def _raw_pixels(msg: Any, channels: int, dtype: str, where: str) -> np.ndarray | None:
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     itemsize = np.dtype(dtype).itemsize
     data = np.frombuffer(bytes(msg.data) if not isinstance(msg.data, np.ndarray) else msg.data, dtype=np.uint8)
     row = w * channels * itemsize
     if h <= 0 or w <= 0 or step < row or data.size < h * step:
-        raise BagError(f"{where}: image data of {data.size} bytes does not hold {h} rows of {w} x {channels} "
-                       f"{dtype} pixels at step {step}")  # fmt: skip
+        return None  # the message's data does not hold its own size: a corrupt frame
     rows = data[: h * step].reshape(h, step)[:, :row]
     order = ">" if int(getattr(msg, "is_bigendian", 0)) and itemsize > 1 else "<"
     pixels = np.ascontiguousarray(rows).view(np.dtype(dtype).newbyteorder(order))
     return pixels.reshape(h, w, channels) if channels > 1 else pixels.reshape(h, w)
 
 
-def decode_color_message(msg: Any, msgtype: str, where: str) -> tuple[np.ndarray, bytes | None]:
-    """(H, W, 3) uint8 RGB of a colour message, and its JPEG bytes when the message is JPEG.
+def decode_color_message(msg: Any, msgtype: str, where: str) -> tuple[np.ndarray, bytes | None] | None:
+    """(H, W, 3) uint8 RGB of a colour message and its JPEG bytes when it is JPEG; None if the data is corrupt.
+
+    A corrupt message (a truncated JPEG, bytes no decoder reads, too few
+    pixels for its size) is one bad frame of a recording, which the import
+    skips and counts; an encoding this module does not read is an error.
 
     Raises
     ------
     BagError
-        The encoding or compression format is not supported, or the data
-        cannot be decoded (the message names ``where``: topic and stamp).
+        The encoding is not supported (the message names ``where``: topic and stamp).
     """
+    from tsm_kg.io.images import jpeg_complete
+
     cv2 = cv2_module()
     if msgtype == COMPRESSED:
         data = bytes(msg.data)
+        if data[:2] == _JPEG and not jpeg_complete(data):
+            return None  # libjpeg would decode a truncated file into grey with only a warning
         img = decode(data, cv2.IMREAD_COLOR)
         if img is None or img.ndim != 3:
-            raise BagError(f"{where}: compressed colour image (format {msg.format!r}) cannot be decoded")
+            return None
         jpeg = data if data[:2] == _JPEG else None
         return cv2.cvtColor(img, cv2.COLOR_BGR2RGB), jpeg
     encoding = str(msg.encoding)
@@ -404,14 +417,16 @@ def decode_color_message(msg: Any, msgtype: str, where: str) -> tuple[np.ndarray
         raise BagError(f"{where}: colour encoding {encoding!r} is not supported "
                        f"(supported: {', '.join(COLOR_ENCODINGS)})")  # fmt: skip
     px = _raw_pixels(msg, channels, "u1", where)
+    if px is None:
+        return None
     if encoding == "mono8":
         return np.repeat(px[:, :, None], 3, axis=2), None
     rgb = px[:, :, :3] if encoding.startswith("rgb") else px[:, :, 2::-1]
     return np.ascontiguousarray(rgb), None
 
 
-def decode_depth_message(msg: Any, msgtype: str, where: str) -> np.ndarray:
-    """(h, w) uint16 millimetres of a depth message (0 = no depth).
+def decode_depth_message(msg: Any, msgtype: str, where: str) -> np.ndarray | None:
+    """(h, w) uint16 millimetres of a depth message (0 = no depth); None if the data is corrupt.
 
     ``compressedDepth`` is image_transport's format: a 12-byte header (the
     format and two float quantisation parameters) before a PNG; ``16UC1``
@@ -421,7 +436,7 @@ def decode_depth_message(msg: Any, msgtype: str, where: str) -> np.ndarray:
     Raises
     ------
     BagError
-        The encoding or format is not supported, or the data cannot be decoded.
+        The encoding or format is not supported.
     """
     cv2 = cv2_module()
     if msgtype == COMPRESSED:
@@ -435,7 +450,9 @@ def decode_depth_message(msg: Any, msgtype: str, where: str) -> np.ndarray:
             _, a, b = struct.unpack("<iff", data[:12])
             params, data = (a, b), data[12:]
         img = decode(data, cv2.IMREAD_UNCHANGED)
-        if img is None or img.ndim != 2 or img.dtype != np.uint16:
+        if img is None:
+            return None
+        if img.ndim != 2 or img.dtype != np.uint16:
             raise BagError(f"{where}: compressed depth (format {fmt!r}) is not a 16-bit single-channel PNG")
         if encoding in ("16UC1", "mono16"):
             return img
@@ -453,9 +470,12 @@ def decode_depth_message(msg: Any, msgtype: str, where: str) -> np.ndarray:
     if scale is None:
         raise BagError(f"{where}: depth encoding {encoding!r} is not supported "
                        f"(supported: {', '.join(DEPTH_ENCODINGS)})")  # fmt: skip
+    px = _raw_pixels(msg, 1, "f4" if encoding == "32FC1" else "u2", where)
+    if px is None:
+        return None
     if encoding == "32FC1":
-        return _millimetres(_raw_pixels(msg, 1, "f4", where).astype(np.float64))
-    return _raw_pixels(msg, 1, "u2", where).astype(np.uint16)
+        return _millimetres(px.astype(np.float64))
+    return px.astype(np.uint16)
 
 
 def _millimetres(metres: np.ndarray) -> np.ndarray:
@@ -583,7 +603,7 @@ class BagImport:
         r = self.report
         f = r["frames"]
         lines = [
-            f"imported {r['bag']}: {f['written']} frames ({f['no_pose']} without a pose), "
+            f"imported {r['bag']}: {f['written']} frames ({f['no_pose']} without a pose, {f['corrupt']} corrupt), "
             f"{f['color_unmatched']} colour and {f['depth_unmatched']} depth messages unpaired",
             f"  camera pose: {' -> '.join(r['tf']['camera_chain'])}",
         ]
@@ -852,8 +872,12 @@ def import_bag(
         with atomic_dir(out) as tmp:
             for sub in ("color", "depth", "pose", "intrinsic"):
                 (tmp / sub).mkdir()
-            written = _write_frames(reader, rgb, depth, frame_of_color, frame_of_depth, poses, tmp, opt, progress)
-            color_size, depth_size, color_enc, depth_enc = written
+            result = _write_frames(reader, rgb, depth, frame_of_color, frame_of_depth, poses, tmp, opt, progress)
+            color_size, depth_size, color_enc, depth_enc, corrupt = result
+            kept = [k for k in range(len(pairs)) if k not in corrupt]
+            if not kept:
+                raise BagError(f"{path}: none of the {len(pairs)} colour/depth pairs on {opt.rgb} and {opt.depth} "
+                               f"could be decoded")  # fmt: skip
             if tuple(info_msg["size"]) not in ((0, 0), color_size):
                 raise BagError(f"{path}: camera info on {info_msg['topic']} is for {info_msg['size'][0]}x"
                                f"{info_msg['size'][1]} images, colour images on {opt.rgb} are "
@@ -865,7 +889,8 @@ def import_bag(
             depth_K = Kd if Kd is not None else _scaled(K, color_size, depth_size)
             (tmp / "intrinsic" / "intrinsic_color.txt").write_text(_intrinsic_file(K), encoding="utf-8")
             (tmp / "intrinsic" / "intrinsic_depth.txt").write_text(_intrinsic_file(depth_K), encoding="utf-8")
-            times = [c_stamps[ci] for ci, _ in pairs]
+            # a corrupt pair leaves a gap in the frame numbers; timestamps.txt lists the frames there are
+            times = [c_stamps[pairs[k][0]] for k in kept]
             (tmp / "timestamps.txt").write_text("".join(f"{_seconds(t)!r}\n" for t in times), encoding="utf-8")
             rows = _trajectory(tf, map_frame, base, times, opt.log_interval)
             if not rows:
@@ -876,7 +901,7 @@ def import_bag(
                 from tsm_kg.io.rosmap import write_map
 
                 write_map(grid, tmp / "map.yaml")
-            no_pose = sum(p is None for p in poses)
+            no_pose = sum(poses[k] is None for k in kept)
             report = {
                 "bag": str(path),
                 "format": _bag_format(path, reader),
@@ -888,8 +913,9 @@ def import_bag(
                 "camera_info": info_msg,
                 "depth_camera_info": dinfo_msg or "colour intrinsics scaled to the depth resolution",
                 "frames": {
-                    "written": len(pairs),
+                    "written": len(kept),
                     "no_pose": no_pose,
+                    "corrupt": len(corrupt),
                     "color_unmatched": len(c_stamps) - len(pairs),
                     "depth_unmatched": len(stamps["depth"]) - len(pairs),
                     "max_dt": opt.max_dt,
@@ -920,19 +946,22 @@ def import_bag(
 
 
 def _write_frames(reader, rgb, depth, frame_of_color, frame_of_depth, poses, tmp: Path, opt: BagOptions,
-                  progress: bool) -> tuple[tuple[int, int], tuple[int, int], str, str]:  # fmt: skip
-    """Decode and write every paired frame; the colour and depth sizes and encodings seen."""
+                  progress: bool) -> tuple[tuple[int, int], tuple[int, int], str, str, set[int]]:  # fmt: skip
+    """Decode and write every paired frame: the colour and depth sizes and encodings seen, the corrupt pairs."""
     from tqdm import tqdm
 
     cv2 = cv2_module()
     # A pair's two messages are close in the bag, so few images wait for their partner.
-    waiting_color: dict[int, tuple[np.ndarray, bytes | None]] = {}
-    waiting_depth: dict[int, np.ndarray] = {}
+    waiting: dict[str, dict[int, Any]] = {"color": {}, "depth": {}}
     sizes: dict[str, set[tuple[int, int]]] = {"color": set(), "depth": set()}
     encodings: dict[str, set[str]] = {"color": set(), "depth": set()}
     ranks = {"color": 0, "depth": 0}
+    corrupt: set[int] = set()
 
-    def write(k: int, color: tuple[np.ndarray, bytes | None], mm: np.ndarray) -> None:
+    def write(k: int, color: tuple[np.ndarray, bytes | None] | None, mm: np.ndarray | None) -> None:
+        if color is None or mm is None:
+            corrupt.add(k)
+            return
         rgb_img, jpeg = color
         if opt.color_format == "jpg":
             data = jpeg if jpeg is not None else _encode(".jpg", cv2.cvtColor(rgb_img, cv2.COLOR_RGB2BGR),
@@ -957,28 +986,29 @@ def _write_frames(reader, rgb, depth, frame_of_color, frame_of_depth, poses, tmp
             encodings[kind].add(str(msg.format if conn.msgtype == COMPRESSED else msg.encoding))
             if kind == "color":
                 image = decode_color_message(msg, conn.msgtype, where)
-                sizes["color"].add((image[0].shape[1], image[0].shape[0]))
-                if k in waiting_depth:
-                    write(k, image, waiting_depth.pop(k))
-                    bar.update(1)
-                else:
-                    waiting_color[k] = image
+                if image is not None:
+                    sizes["color"].add((image[0].shape[1], image[0].shape[0]))
             else:
-                mm = decode_depth_message(msg, conn.msgtype, where)
-                sizes["depth"].add((mm.shape[1], mm.shape[0]))
-                if k in waiting_color:
-                    write(k, waiting_color.pop(k), mm)
-                    bar.update(1)
-                else:
-                    waiting_depth[k] = mm
+                image = decode_depth_message(msg, conn.msgtype, where)
+                if image is not None:
+                    sizes["depth"].add((image.shape[1], image.shape[0]))
+            other = "depth" if kind == "color" else "color"
+            if k in waiting[other]:
+                partner = waiting[other].pop(k)
+                write(k, *((image, partner) if kind == "color" else (partner, image)))
+                bar.update(1)
+            else:
+                waiting[kind][k] = image
             for what, topic in (("color", opt.rgb), ("depth", opt.depth)):
                 if len(sizes[what]) > 1:
                     seen = ", ".join(f"{w}x{h}" for w, h in sorted(sizes[what]))
                     raise BagError(f"topic {topic}: images change size within the recording ({seen})")
-    if waiting_color or waiting_depth:  # pragma: no cover - every paired rank is visited once
+    if waiting["color"] or waiting["depth"]:  # pragma: no cover - every paired rank is visited once
         raise BagError("internal: some paired images were never written")
-    return (sizes["color"].pop(), sizes["depth"].pop(), ", ".join(sorted(encodings["color"])),
-            ", ".join(sorted(encodings["depth"])))  # fmt: skip
+    color_size = sizes["color"].pop() if sizes["color"] else (0, 0)
+    depth_size = sizes["depth"].pop() if sizes["depth"] else (0, 0)
+    return (color_size, depth_size, ", ".join(sorted(encodings["color"])), ", ".join(sorted(encodings["depth"])),
+            corrupt)  # fmt: skip
 
 
 def _trajectory(tf: TfBuffer, map_frame: str, base: str, frame_times: Sequence[int],
