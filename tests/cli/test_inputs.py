@@ -123,3 +123,20 @@ def test_dsg_errors_are_one_line(tmp_path, capsys):
     assert main(["export-dsg", str(tmp_path / "none"), "-o", str(tmp_path / "g2.json")]) == 2
     assert capsys.readouterr().err.startswith("tsm-kg: error: ")
     assert not (tmp_path / "out").exists() and not (tmp_path / "g2.json").exists()
+
+
+def test_the_command_line_and_the_question_path_load_none_of_these_libraries(tsm_path):
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from tsm_kg.cli import build_parser\n"
+        "from tsm_kg.cli.ask import main\n"
+        "build_parser()\n"
+        f"rc = main(['--tsm', {str(tsm_path)!r}, 'where is the bed?'])\n"
+        "print(rc, sorted(m for m in ('rosbags', 'onnxruntime', 'onnx', 'spark_dsg', 'pycocotools') if m in sys.modules))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.splitlines()[-1] == "0 []"
