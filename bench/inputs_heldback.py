@@ -39,7 +39,6 @@ def _load(path: Path, name: str):
 
 
 def bags(cache: Path, work: Path) -> dict:
-    from scipy.spatial.transform import Rotation
 
     from tsm_kg.build import build
     from tsm_kg.io.rosbag import import_bag

@@ -6,13 +6,13 @@ import json
 import math
 
 import pytest
+import spark_dsg  # the dsg extra (make install)
 
 from tsm_kg.errors import DsgError
 from tsm_kg.io import tsmjson
 from tsm_kg.io.dsg import BOX_PER_SIGMA, read_dsg, write_dsg
 from tsm_kg.topology.infer_doors import tsm_from_dsg
 
-spark_dsg = pytest.importorskip("spark_dsg")
 
 
 @pytest.mark.parametrize("which", ["flat", "tsm"])  # the shared fixtures: three rooms in a row, five rooms

@@ -5,14 +5,14 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+import onnx  # the onnx extra (make install)
 import pytest
+from onnx import TensorProto, helper, numpy_helper
 
 from tsm_kg.errors import ModelError
 from tsm_kg.perception.detectors import get_detector
 from tsm_kg.perception.detectors.onnx_model import OnnxDetector, export_torch_rcnn, match_outputs
 
-onnx = pytest.importorskip("onnx")
-from onnx import TensorProto, helper, numpy_helper  # noqa: E402
 
 
 def frame(color: np.ndarray, index: int = 0):

@@ -12,11 +12,11 @@ import math
 
 import numpy as np
 import pytest
+import spark_dsg as dsg  # the dsg extra (make install)
 
 from tsm_kg.io.dsg import read_dsg
 from tsm_kg.topology.infer_doors import tsm_from_dsg
 
-dsg = pytest.importorskip("spark_dsg")
 
 
 def hydra_graph(path) -> str:
