@@ -1,126 +1,162 @@
-"""Automatic room segmentation against ground truth, and on MRPT's real laser maps.
+"""Room and door segmentation per method over the ground-truth set (tsm_kg.sim.floorplans), and on MRPT's maps.
 
-Run: ``.venv/bin/python bench/segmentation.py`` (add ``--plots DIR`` to save
-PNGs of every result). Prints, per synthetic layout and noise level, room
-precision/recall (IoU >= 0.5, one to one), per-cell area precision/recall,
-door precision/recall (midpoints within 0.5 m) and the time of
-``segment``; then rooms/doors/time on the real maps when mrpt-common is
-installed. The baseline is the true segmentation itself, scored by the same
-function (all figures 1.0), so a scoring bug shows.
+Run: ``.venv/bin/python bench/segmentation.py [--methods passage,voronoi] [--part tune|held|all]
+[--detail] [--plots DIR] [--real] [--speed]``.
+
+Per method and group (clean plans, furnished, laser noise; tuning part and
+held-back part apart) it prints the means over the maps of: room
+precision/recall/F1 (IoU >= 0.5, one to one), Bormann recall and precision
+(per room and per segment, averaged), the pixel-pooled precision, door
+precision and recall (midpoints within 0.5 m) and seconds per map. The
+first row, ``truth``, scores each true segmentation against itself with the
+same function (all 1.0), so a scoring bug shows. ``--speed`` times each
+method on a 2000 x 2000-cell office map against a baseline measured in the
+same run (the distance transform of that map); ``--real`` segments the two
+MRPT laser maps when the Debian package mrpt-common is installed.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-from tsm_kg.sim.house import rasterise, room_labels
-from tsm_kg.sim.layouts import LAYOUTS
-from tsm_kg.sim.truth import true_doors
+import numpy as np
+
 from tsm_kg.io.truth import DoorRecord
+from tsm_kg.sim.floorplans import FloorPlan, rasterise_plan, random_office, segmentation_set
 from tsm_kg.topology.evaluate_segmentation import evaluate_segmentation
-from tsm_kg.topology.segment import segment, segment_sealed
+from tsm_kg.topology.segment import METHODS, segment
 
 REAL_MAPS = {
     "malaga_campus": "/usr/share/mrpt/datasets/2006-MalagaCampus.gridmap.gz",
     "uwb_lab": "/usr/share/mrpt/datasets/uwb_ro-localization_demo_map.gridmap.gz",
 }
+FIELDS = ("room_precision", "room_recall", "room_f1", "bormann_recall", "bormann_precision",
+          "area_precision", "door_precision", "door_recall")
 
 
-def _plot(grid, seg, path: Path, title: str) -> None:
-    import matplotlib
+def _group(case) -> str:
+    kind = "noise" if case.noise is not None else ("furn" if case.furnished else "clean")
+    if case.noise is not None and case.furnished:
+        kind = "furn+noise"
+    return kind
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
 
-    ext = [grid.origin[0], grid.origin[0] + grid.width * grid.resolution,
-           grid.origin[1], grid.origin[1] + grid.height * grid.resolution]
-    fig, ax = plt.subplots(figsize=(12, 12 * grid.height / max(grid.width, 1) + 1))
-    base = np.where(grid.state == 1, 0.0, np.where(grid.state == 0, 1.0, 0.7))
-    ax.imshow(base, cmap="gray", extent=ext, vmin=0, vmax=1, interpolation="nearest")
-    ax.imshow(np.ma.masked_equal(seg.labels % 20 + (seg.labels > 0), 0), cmap="tab20", extent=ext,
-              alpha=0.55, interpolation="nearest")
-    for o in seg.openings:
-        ax.plot([o.a[0], o.b[0]], [o.a[1], o.b[1]], "r-", lw=2)
-    for i, p in enumerate(seg.positions, start=1):
-        ax.plot(*p, "k.", ms=4)
-        ax.text(p[0], p[1], str(i), fontsize=6)
-    ax.set_title(title)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+def _score(case, method: str):
+    grid, truth, doors = case.draw()
+    t0 = time.perf_counter()
+    seg = segment(grid, method=method)
+    secs = time.perf_counter() - t0
+    found = [DoorRecord(o.a, o.b, o.regions) for o in seg.openings]
+    return grid, seg, evaluate_segmentation(seg.labels, found, truth, doors, resolution=grid.resolution), secs
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--plots", type=Path, help="write a PNG per result into this folder")
+    parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated (default: all)")
+    parser.add_argument("--part", choices=("tune", "held", "all"), default="all")
+    parser.add_argument("--detail", action="store_true", help="one row per map as well")
+    parser.add_argument("--plots", type=Path, help="write a PNG per map and method into this folder")
+    parser.add_argument("--real", action="store_true", help="also segment MRPT's two laser maps")
+    parser.add_argument("--speed", action="store_true", help="also time a 2000 x 2000-cell map")
+    parser.add_argument("--only", help="comma-separated case names")
     args = parser.parse_args(argv)
+    methods = [m for m in args.methods.split(",") if m]
+    held = {"tune": False, "held": True, "all": None}[args.part]
+    cases = segmentation_set(held)
+    if args.only:
+        keep = set(args.only.split(","))
+        cases = [c for c in cases if c.name in keep]
     if args.plots:
         args.plots.mkdir(parents=True, exist_ok=True)
-    head = f"{'layout':<8} {'noise':>5} {'rooms':>7} {'room P/R':>11} {'IoU':>5} {'area P/R':>11} {'doors':>7} {'door P/R':>11} {'links':>5} {'err m':>6} {'s':>6}"
+        from tsm_kg.viz.segplot import plot_segmentation
+    print(f"{len(cases)} maps; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    head = (f"{'method':<14} {'part':<5} {'group':<10} {'n':>2} {'room P':>6} {'room R':>6} {'F1':>5} "
+            f"{'B-rec':>6} {'B-prec':>6} {'pooledP':>7} {'door P':>6} {'door R':>6} {'s/map':>6}")
+    rows: list[tuple[str, str, str, dict[str, float], int, float]] = []
+    detail: list[str] = []
+    for method in ["truth"] + methods:
+        acc: dict[tuple[str, str], list] = {}
+        for case in cases:
+            if method == "truth":
+                grid, truth, doors = case.draw()
+                sc = evaluate_segmentation(truth, doors, truth, doors, resolution=grid.resolution)
+                secs = 0.0
+            else:
+                grid, seg, sc, secs = _score(case, method)
+                if args.plots:
+                    plot_segmentation(grid, seg, args.plots / f"{case.name}_{method}.png",
+                                      title=f"{case.name} ({method}): {seg.n_rooms} rooms, {len(seg.openings)} doors")
+            part = "held" if case.held_back else "tune"
+            acc.setdefault((part, _group(case)), []).append((sc, secs))
+            acc.setdefault((part, "all"), []).append((sc, secs))
+            if args.detail and method != "truth":
+                detail.append(f"{method:<14} {case.name:<24} rooms {sc.rooms_found:>3}/{sc.rooms_true:<3} "
+                              f"F1 {sc.room_f1:.2f} B {sc.bormann_recall:.3f}/{sc.bormann_precision:.3f} "
+                              f"doors {sc.doors_matched:>3}/{sc.doors_true:<3} found {sc.doors_found:>3} {secs:5.2f}s")
+        for (part, group), items in sorted(acc.items()):
+            means = {f: float(np.mean([getattr(s, f) for s, _ in items])) for f in FIELDS}
+            rows.append((method, part, group, means, len(items), float(np.mean([t for _, t in items]))))
     print(head)
     print("-" * len(head))
-    cases = [(name, make, False) for name, make in LAYOUTS.items()] + [("demo_f", LAYOUTS["demo"], True)]
-    for name, make, furnished in cases:
-        house = make()
-        truth_doors = true_doors(house)
-        for noise in (0.0, 0.005, 0.01, 0.02):
-            grid = rasterise(house, noise=noise, seed=1, furniture=furnished)
-            truth = room_labels(house, grid)
-            if furnished:
-                truth[grid.state != 0] = 0  # furniture cells are no room floor
-            rows = []
-            if noise == 0.0:
-                base = evaluate_segmentation(truth, truth_doors, truth, truth_doors, resolution=grid.resolution)
-                rows.append(("truth", base, 0.0))
-            for what in ("seg", "ann", "seal"):
-                t0 = time.perf_counter()
-                if what == "seal":
-                    seg, _ = segment_sealed(grid)
-                else:
-                    seg = segment(grid, merge_through_gaps=what == "ann")
-                dt = time.perf_counter() - t0
-                found = [DoorRecord(o.a, o.b, o.regions) for o in seg.openings]
-                s = evaluate_segmentation(seg.labels, found, truth, truth_doors, resolution=grid.resolution)
-                rows.append((what, s, dt))
-            for what, sc, secs in rows:
-                tag = {"truth": f"{name}*", "seg": name, "ann": f"{name}+", "seal": f"{name}#"}[what]
-                print(f"{tag:<8} {noise:>5.3f} {sc.rooms_found:>3}/{sc.rooms_true:<3} "
-                      f"{sc.room_precision:>5.2f}/{sc.room_recall:<5.2f} {sc.mean_iou:>5.2f} "
-                      f"{sc.area_precision:>5.3f}/{sc.area_recall:<5.3f} {sc.doors_found:>3}/{sc.doors_true:<3} "
-                      f"{sc.door_precision:>5.2f}/{sc.door_recall:<5.2f} {sc.door_rooms_correct:>5} "
-                      f"{sc.mean_door_error:>6.3f} {secs:>6.2f}")
-            if args.plots:
-                _plot(grid, seg, args.plots / f"{name}_noise{noise}.png", f"{name} noise {noise}")
-    print("(* = the true segmentation scored against itself: the baseline, all 1.0;")
-    print(" + = with merge_through_gaps, as auto_annotate runs it so that the builder accepts the result;")
-    print(" # = auto_annotate_sealed: gaps walled up first, then annotated, also always buildable;")
-    print(" demo_f = the demo house with its floor furniture drawn into the grid as obstacles)")
+    for method, part, group, m, n, secs in rows:
+        print(f"{method:<14} {part:<5} {group:<10} {n:>2} {m['room_precision']:>6.3f} {m['room_recall']:>6.3f} "
+              f"{m['room_f1']:>5.3f} {m['bormann_recall']:>6.3f} {m['bormann_precision']:>6.3f} "
+              f"{m['area_precision']:>7.3f} {m['door_precision']:>6.3f} {m['door_recall']:>6.3f} {secs:>6.2f}")
+    if detail:
+        print()
+        print("\n".join(detail))
+    if args.speed:
+        _speed(methods)
+    if args.real:
+        _real(methods, args.plots)
+    return 0
+
+
+def _speed(methods: list[str]) -> None:
+    from scipy import ndimage
+
+    from tsm_kg.sim.floorplans import rotated
+
+    plan: FloorPlan = rotated(random_office(7), 20)
+    grid, _, _ = rasterise_plan(plan, resolution=0.0175)
     print()
+    print(f"speed: {grid.width} x {grid.height} cells at {grid.resolution} m ({plan.name}); "
+          f"load average {os.getloadavg()[0]:.1f}")
+    t0 = time.perf_counter()
+    ndimage.distance_transform_edt(grid.state == 0)
+    base = time.perf_counter() - t0
+    print(f"  baseline (one distance transform): {base:.2f} s")
+    for method in methods:
+        t0 = time.perf_counter()
+        seg = segment(grid, method=method)
+        secs = time.perf_counter() - t0
+        print(f"  {method:<14} {secs:6.2f} s = {secs / base:5.1f} x baseline; {seg.n_rooms} rooms, {len(seg.openings)} doors")
+
+
+def _real(methods: list[str], plots: Path | None) -> None:
     from tsm_kg.io.mrpt import load_mrpt_gridmap
 
+    print()
     for name, path in REAL_MAPS.items():
         if not Path(path).is_file():
             print(f"{name}: {path} absent (install mrpt-common)")
             continue
-        t0 = time.perf_counter()
         grid = load_mrpt_gridmap(path)
-        t1 = time.perf_counter()
-        free_m2 = float((grid.state == 0).sum()) * grid.resolution**2
-        print(f"{name}: {grid.width}x{grid.height} cells at {grid.resolution} m, {free_m2:.0f} m^2 free; load {t1 - t0:.2f} s")
-        for mode in ("segment", "auto_annotate", "auto_annotate_sealed"):
-            t1 = time.perf_counter()
-            if mode == "auto_annotate_sealed":
-                seg, _ = segment_sealed(grid)
-            else:
-                seg = segment(grid, merge_through_gaps=mode == "auto_annotate")
-            t2 = time.perf_counter()
-            print(f"  {mode}: {seg.n_rooms} rooms, {len(seg.openings)} doors, {t2 - t1:.2f} s")
-            if args.plots:
-                _plot(grid, seg, args.plots / f"{name}_{mode}.png", f"{name} ({mode})")
-    return 0
+        free_m2 = float((grid.state == 0).sum()) * grid.resolution ** 2
+        print(f"{name}: {grid.width}x{grid.height} cells at {grid.resolution} m, {free_m2:.0f} m^2 free")
+        for method in methods:
+            t0 = time.perf_counter()
+            seg = segment(grid, method=method)
+            secs = time.perf_counter() - t0
+            print(f"  {method:<14} {seg.n_rooms:>3} rooms, {len(seg.openings):>3} doors, {secs:.2f} s")
+            if plots:
+                from tsm_kg.viz.segplot import plot_segmentation
+
+                plot_segmentation(grid, seg, plots / f"{name}_{method}.png", title=f"{name} ({method})")
 
 
 if __name__ == "__main__":

@@ -154,32 +154,32 @@ def corridor_office() -> FloorPlan:
 
 
 def junction_office() -> FloorPlan:
-    """A corridor with two open side branches (no narrowing) and a wide open end into a hall."""
+    """A corridor with two open side branches at T-junctions (no narrowing) and a wide open end into a hall."""
     rooms = [
         PlanRoom("main", _rect(0, 8, 20, 10)),
         PlanRoom("north", _rect(9, 10, 11, 18)),
-        PlanRoom("south", _rect(9, 0, 11, 8)),
+        PlanRoom("south", _rect(13, 0, 15, 8)),
         PlanRoom("hall", _rect(20, 4, 27, 14)),
         PlanRoom("nw", _rect(0, 10, 9, 18)),
         PlanRoom("sw1", _rect(0, 0, 4.5, 8)),
-        PlanRoom("sw2", _rect(4.5, 0, 9, 8)),
+        PlanRoom("sw2", _rect(4.5, 0, 13, 8)),
         PlanRoom("ne1", _rect(11, 10, 15.5, 18)),
         PlanRoom("ne2", _rect(15.5, 10, 20, 18)),
-        PlanRoom("se", _rect(11, 0, 20, 8)),
+        PlanRoom("se", _rect(15, 0, 20, 8)),
     ]
     doors = [
         PlanDoor((9, 10), (11, 10), ("main", "north")),
-        PlanDoor((9, 8), (11, 8), ("main", "south")),
+        PlanDoor((13, 8), (15, 8), ("main", "south")),
         PlanDoor((20, 8), (20, 10), ("main", "hall")),
         PlanDoor((3.0, 10), (4.0, 10), ("main", "nw")),
         PlanDoor((9, 14.0), (9, 15.2), ("north", "nw")),
-        PlanDoor((2.0, 8), (2.9, 8), ("main", "sw1")),
-        PlanDoor((9, 3.0), (9, 4.0), ("south", "sw2")),
+        PlanDoor((1.6, 8), (2.5, 8), ("main", "sw1")),
+        PlanDoor((13, 3.0), (13, 4.0), ("south", "sw2")),
         PlanDoor((11, 13.0), (11, 14.0), ("north", "ne1")),
         PlanDoor((17.0, 10), (18.0, 10), ("main", "ne2")),
-        PlanDoor((14.0, 8), (15.1, 8), ("main", "se")),
-        PlanDoor((11, 2.0), (11, 3.0), ("south", "se")),
-        PlanDoor((20, 1.0 + 4), (20, 2.0 + 4), ("se", "hall")),
+        PlanDoor((7.0, 8), (8.1, 8), ("main", "sw2")),
+        PlanDoor((15, 2.0), (15, 3.0), ("south", "se")),
+        PlanDoor((20, 5.0), (20, 6.0), ("se", "hall")),
     ]
     return FloorPlan("junction_office", tuple(rooms), tuple(doors), wall=0.2)
 

@@ -12,7 +12,11 @@ Three views, as in the room-segmentation literature (Bormann et al., ICRA
   overlaps most (precision, over all its cells); each true room counts the
   cells it shares with the region that overlaps it most (recall, over all
   its cells). Over-segmentation lowers recall, under-segmentation lowers
-  precision.
+  precision. These are *pixel-pooled*: big rooms weigh more.
+* **Bormann** recall and precision, as the survey defines them: for each
+  true room, its best overlap with one segment over the room's area, and
+  for each segment, its best overlap with one true room over the segment's
+  area (its cells inside true rooms), each averaged over rooms or segments.
 * **doors**: door midpoints matched one to one (least total distance)
   within ``door_tolerance`` metres; and, of the matched doors, how many
   join the right rooms (through the room matching).
@@ -50,7 +54,10 @@ class SegmentationScores:
     rooms_matched: int
     room_precision: float
     room_recall: float
+    room_f1: float
     mean_iou: float
+    bormann_recall: float
+    bormann_precision: float
     area_precision: float
     area_recall: float
     doors_true: int
@@ -67,6 +74,10 @@ class SegmentationScores:
 
 def _ratio(n: float, d: float) -> float:
     return float(n) / d if d else (1.0 if n == 0 else 0.0)
+
+
+def _f1(p: float, r: float) -> float:
+    return 2 * p * r / (p + r) if p + r > 0 else 0.0
 
 
 def evaluate_segmentation(
@@ -111,8 +122,10 @@ def evaluate_segmentation(
         pi = np.searchsorted(p_ids, pred[both])
         ti = np.searchsorted(t_ids, true[both])
         np.add.at(overlap, (pi, ti), 1)
-    p_size = np.array([int((pred == k).sum()) for k in p_ids], dtype=np.int64)
-    t_size = np.array([int((true == k).sum()) for k in t_ids], dtype=np.int64)
+    p_count = np.bincount(pred.ravel().astype(np.int64) - min(0, int(pred.min(initial=0))))
+    t_count = np.bincount(true.ravel().astype(np.int64) - min(0, int(true.min(initial=0))))
+    p_size = p_count[np.array(p_ids, dtype=np.int64)] if p_ids else np.zeros(0, np.int64)
+    t_size = t_count[np.array(t_ids, dtype=np.int64)] if t_ids else np.zeros(0, np.int64)
     p_in_truth = overlap.sum(axis=1)
 
     iou = np.zeros_like(overlap, dtype=float)
@@ -128,6 +141,11 @@ def evaluate_segmentation(
                 matches[p_ids[r]] = t_ids[c]
                 ious.append(float(iou[r, c]))
 
+    best_p = overlap.max(axis=1) if overlap.size else np.zeros(len(p_ids))
+    best_t = overlap.max(axis=0) if overlap.size else np.zeros(len(t_ids))
+    seen = p_in_truth > 0
+    bormann_p = float(np.mean(best_p[seen] / p_in_truth[seen])) if seen.any() else (1.0 if not t_ids else 0.0)
+    bormann_r = float(np.mean(best_t / np.maximum(t_size, 1))) if t_ids else 1.0
     area_p = _ratio(overlap.max(axis=1).sum() if overlap.size else 0, p_in_truth.sum())
     area_r = _ratio(overlap.max(axis=0).sum() if overlap.size else 0, t_size.sum())
 
@@ -149,7 +167,10 @@ def evaluate_segmentation(
         rooms_matched=len(matches),
         room_precision=_ratio(len(matches), len(p_ids)),
         room_recall=_ratio(len(matches), len(t_ids)),
+        room_f1=_f1(_ratio(len(matches), len(p_ids)), _ratio(len(matches), len(t_ids))),
         mean_iou=float(np.mean(ious)) if ious else 0.0,
+        bormann_recall=bormann_r,
+        bormann_precision=bormann_p,
         area_precision=float(area_p),
         area_recall=float(area_r),
         doors_true=len(true_doors),

@@ -74,6 +74,10 @@ from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 
+#: The segmentation methods by name (see the module docstring and docs/topology-auto.md).
+METHODS = ("passage", "neck", "voronoi", "morphological", "distance")
+
+
 @dataclass(frozen=True)
 class SegmentParams:
     """Parameters of the automatic segmentation, in metres and square metres.
@@ -81,9 +85,13 @@ class SegmentParams:
     The defaults suit houses and offices mapped at 0.02-0.1 m per cell.
     """
 
+    #: Which method finds the rooms: ``passage`` (this module's own, the
+    #: default), ``neck`` (the earlier critical-line method), or one of the
+    #: survey's: ``voronoi``, ``morphological``, ``distance``.
+    method: str = "passage"
     #: Narrowest and widest opening taken for a door (jamb to jamb).
     min_door_width: float = 0.5
-    max_door_width: float = 1.6
+    max_door_width: float = 2.5
     #: Free width beside a door, on both sides, over the opening width.
     widen_ratio: float = 1.25
     #: How far from a door's line the widening is looked for.
@@ -94,14 +102,30 @@ class SegmentParams:
     suppress_distance: float = 0.6
     #: Smallest room; smaller regions merge into a neighbour.
     min_room_area: float = 1.0
+    #: Largest room for the survey's methods (their upper area limit).
+    max_room_area: float = 150.0
     #: Occupied blobs smaller than this count as free (clutter, noise).
     clutter_area: float = 0.04
     #: Free passages narrower than this are closed (gaps in walls).
     gap_width: float = 0.3
     #: Least share of a room's border that is wall (occupied) rather than unknown.
     min_wall_fraction: float = 0.5
+    #: The wall-fraction rule applies to regions smaller than this (glimpses
+    #: through a door); a larger space bordered by unknown (outdoors) stays a room.
+    max_glimpse_area: float = 10.0
     #: A door jamb must lie on an obstacle piece at least this long (a wall, not a pillar).
     min_wall_length: float = 0.6
+    #: ``passage``: an obstacle piece that touches no unknown space and is
+    #: shorter than this stands free (furniture, a pillar): no jamb.
+    island_extent: float = 2.5
+    #: ``passage``: how far past a jamb, along the door line, free space must
+    #: reach for the wall to count as ending there (the jamb is a wall end).
+    end_reach: float = 0.25
+    #: ``passage``: how far from the door line, into each room, a wall end is looked for
+    #: (more than the thickest wall).
+    end_depth: float = 0.7
+    #: ``passage``: how far at least one jamb's wall must run on along the door line, outward.
+    inline_length: float = 0.5
     #: Merge rooms the raw map joins other than through a door. Off for
     #: :func:`segment`; :func:`auto_annotate` turns it on by default so that
     #: its annotations always build (see :func:`_merge_through_gaps`).
@@ -112,6 +136,10 @@ class SegmentParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "method":
+                if value not in METHODS:
+                    raise MapError(f"segmentation method {value!r} is not one of {sorted(METHODS)}")
+                continue
             if f.type == "bool":
                 if not isinstance(value, bool):
                     raise MapError(f"segmentation parameter {f.name}={value!r} must be true or false")
@@ -323,8 +351,22 @@ def _segment(grid: OccupancyGrid, p: SegmentParams) -> Segmentation:
     free = _clean(grid, p)
     if not free.any():
         return Segmentation(np.zeros(grid.state.shape, np.int32), (), ())
+    if p.method in ("voronoi", "morphological", "distance"):
+        return _from_labels(grid, free, p)
     dist_cells, nearest = ndimage.distance_transform_edt(free, return_indices=True)
-    lines = _critical_lines(free, dist_cells, nearest, res, p)
+    if p.method == "neck":
+        lines = _critical_lines(free, dist_cells, nearest, res, p)
+    else:
+        lines = _passage_lines(grid, free, dist_cells, nearest, p)
+    return _regions(grid, free, dist_cells, lines, p)
+
+
+def _regions(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray, lines: list[_Line],
+             p: SegmentParams) -> Segmentation:
+    """Cut the free space along ``lines``, merge weak regions, and number rooms and doors (steps 5-6)."""
+    from scipy import ndimage
+
+    res = float(grid.resolution)
     cut = np.zeros_like(free)
     for line in lines:
         cut[line.rows, line.cols] = True
@@ -346,7 +388,8 @@ def _segment(grid: OccupancyGrid, p: SegmentParams) -> Segmentation:
         # Too small, or mostly bordered by unknown space (a glimpse through a
         # door, the fringe of laser rays): not a room of its own.
         border = walled[r] + open_[r]
-        return area[r] < p.min_room_area or (border > 0 and walled[r] / border < p.min_wall_fraction)
+        glimpse = area[r] < p.max_glimpse_area and border > 0 and walled[r] / border < p.min_wall_fraction
+        return area[r] < p.min_room_area or glimpse
 
     def find(i: int) -> int:
         while parent[i] != i:
@@ -754,3 +797,241 @@ def _deepest(labels: np.ndarray, label: int, box: tuple[slice, slice], grid: Occ
     dist = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
     r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
     return _world(grid, float(r + box[0].start), float(c + box[1].start))
+
+
+# --------------------------------------------------------------------------- passage: this module's own method
+
+
+def _island_mask(grid: OccupancyGrid, free: np.ndarray, p: SegmentParams) -> np.ndarray:
+    """Obstacle cells of free-standing pieces: no unknown cell or map edge touches them, and they are short."""
+    from scipy import ndimage
+
+    res = float(grid.resolution)
+    pieces, n = ndimage.label(~free, structure=np.ones((3, 3), dtype=bool))
+    if n == 0:
+        return np.zeros_like(free)
+    anchored = np.zeros(n + 1, dtype=bool)
+    anchored[np.unique(pieces[grid.state == UNKNOWN])] = True
+    edge = np.concatenate([pieces[0], pieces[-1], pieces[:, 0], pieces[:, -1]])
+    anchored[np.unique(edge)] = True
+    for i, sl in enumerate(ndimage.find_objects(pieces), start=1):
+        if sl is not None and not anchored[i]:
+            extent = math.hypot(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * res
+            anchored[i] = extent >= p.island_extent
+    anchored[0] = True
+    return ~anchored[pieces]
+
+
+def _free_at(free: np.ndarray, rr: np.ndarray, cc: np.ndarray) -> np.ndarray:
+    """``free`` at rounded positions; outside the array counts as obstacle."""
+    ri = np.rint(rr).astype(np.int64)
+    ci = np.rint(cc).astype(np.int64)
+    inside = (ri >= 0) & (ri < free.shape[0]) & (ci >= 0) & (ci < free.shape[1])
+    out = np.zeros(ri.shape, dtype=bool)
+    out[inside] = free[ri[inside], ci[inside]]
+    return out
+
+
+def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray,
+                   p: SegmentParams) -> list[_Line]:
+    """Door lines as the shortest crossings between two jambs, at any angle.
+
+    Every medial-axis cell whose clearance is half a door width proposes the
+    crossing through it: from its nearest obstacle cell (jamb *a*) straight
+    on to the first obstacle on the far side (jamb *b*). A crossing is a door
+    when both jambs are on walls (no free-standing piece) and either
+
+    * both jambs are **wall ends** on the same side of the line: seen from a
+      point up to ``end_depth`` into that side, free space reaches
+      ``end_reach`` past each jamb along the line (a door in a wall, two
+      doors sharing a partition's end, the mouth of a side corridor, a wide
+      opening), or
+    * the crossing is a **neck** (the free width parallel to it grows to
+      ``widen_ratio`` times the opening on both sides within
+      ``widen_reach``) and at least one jamb is a wall end (a door hard
+      against a perpendicular wall).
+
+    A uniform corridor (no wall end), the elbow of an L (one end, no neck on
+    one side) and a gap between furniture and a wall (a neck, but on an
+    island or with no end) are no doors. Among crossings closer than
+    ``suppress_distance``, or crossing each other, the wall-end pairs win,
+    then the narrowest.
+    """
+    from skimage.draw import line as draw_line
+    from skimage.morphology import skeletonize
+
+    res = float(grid.resolution)
+    lo = p.min_door_width / 2 / res - 1.0
+    hi = p.max_door_width / 2 / res + 1.5
+    skeleton = skeletonize(free)
+    cand = np.argwhere(skeleton & (dist_cells >= max(lo, 1.0)) & (dist_cells <= hi))
+    if len(cand) == 0:
+        return []
+    s = cand.astype(float)
+    a = np.stack([nearest[0][cand[:, 0], cand[:, 1]], nearest[1][cand[:, 0], cand[:, 1]]], axis=1).astype(float)
+    d = s - a
+    dn = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+    u = d / dn[:, None]
+    # March from the medial cell, away from jamb a, to the far wall's first boundary cell.
+    steps = np.arange(1, int(2 * hi) + 5, dtype=float)
+    pr = s[:, 0, None] + u[:, 0, None] * steps
+    pc = s[:, 1, None] + u[:, 1, None] * steps
+    ri = np.clip(np.rint(pr).astype(np.int64), 0, free.shape[0] - 1)
+    ci = np.clip(np.rint(pc).astype(np.int64), 0, free.shape[1] - 1)
+    hit = ~free[ri, ci] | (dist_cells[ri, ci] <= 1.0)
+    has = hit.any(axis=1)
+    first = np.argmax(hit, axis=1)
+    k = np.arange(len(cand))
+    br, bc = ri[k, first], ci[k, first]
+    on_free = free[br, bc]
+    b = np.stack([np.where(on_free, nearest[0][br, bc], br), np.where(on_free, nearest[1][br, bc], bc)], axis=1).astype(float)
+    ab = b - a
+    span = np.hypot(ab[:, 0], ab[:, 1])
+    width = (span - 1.0) * res
+    db = np.hypot(b[:, 0] - s[:, 0], b[:, 1] - s[:, 1])
+    # The medial cell sits midway and the crossing is as short as its clearance allows
+    # (a slanted line across a corridor is longer than twice the clearance).
+    ok = has & (span > 1) & (db <= dn + 2.0) & (width >= p.min_door_width) & (width <= p.max_door_width)
+    islands = _island_mask(grid, free, p)
+    ai, bi = a.astype(np.int64), b.astype(np.int64)
+    ok &= ~islands[ai[:, 0], ai[:, 1]] & ~islands[bi[:, 0], bi[:, 1]]
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return []
+    a, b, s, width, span = a[idx], b[idx], s[idx], width[idx], span[idx]
+    v = (b - a) / span[:, None]          # along the door line, a -> b
+    n = np.stack([-v[:, 1], v[:, 0]], axis=1)  # across it
+
+    depths = np.arange(max(2.0, 0.1 / res), p.end_depth / res + 1e-9, max(1.0, 0.1 / res))
+    reach = np.arange(0.0, p.end_reach / res + 2.0)
+
+    def ends(jamb: np.ndarray, outward: np.ndarray, side: float) -> np.ndarray:
+        # From the free cell next to the jamb, go `depth` to one side, then
+        # look back past the jamb along the line: all free = the wall ended.
+        # Returns the least such depth (inf: the wall goes on).
+        f = jamb - outward
+        qr = f[:, 0, None, None] + side * n[:, 0, None, None] * depths[None, :, None] + outward[:, 0, None, None] * reach
+        qc = f[:, 1, None, None] + side * n[:, 1, None, None] * depths[None, :, None] + outward[:, 1, None, None] * reach
+        clear = _free_at(free, qr, qc).all(axis=2)
+        return np.where(clear.any(axis=1), depths[np.argmax(clear, axis=1)], np.inf)
+
+    tol = 0.15 / res + 2.0
+    out_steps = np.arange(0.0, p.inline_length / res + 1.0)
+
+    def walled(jamb: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        # Obstacle (or a cell beside it) all the way from the jamb along `direction`.
+        rr = jamb[:, 0, None] + direction[:, 0, None] * out_steps
+        cc = jamb[:, 1, None] + direction[:, 1, None] * out_steps
+        ri_ = np.clip(np.rint(rr).astype(np.int64), 0, free.shape[0] - 1)
+        ci_ = np.clip(np.rint(cc).astype(np.int64), 0, free.shape[1] - 1)
+        return ((~free[ri_, ci_]) | (dist_cells[ri_, ci_] <= 1.5)).all(axis=1)
+
+    depth_a = {side: ends(a, -v, side) for side in (1.0, -1.0)}
+    depth_b = {side: ends(b, v, side) for side in (1.0, -1.0)}
+    # In line: the jamb's wall runs on outward along the door line (the
+    # opening is in that wall). Across: a wall runs through the jamb at a
+    # right angle to the line, both ways.
+    inline_a, inline_b = walled(a, -v), walled(b, v)
+    across_a = walled(a, n) & walled(a, -n)
+    across_b = walled(b, n) & walled(b, -n)
+    pair = np.zeros(len(idx), dtype=bool)
+    for side in (1.0, -1.0):
+        da, dbb = depth_a[side], depth_b[side]
+        # Both walls end at the same depth: the two jambs of one opening (a
+        # door, two doors sharing a partition's end, a branch's mouth). A
+        # door farther along the opposite wall ends it deeper: no jamb.
+        pair |= np.isfinite(da) & np.isfinite(dbb) & (np.abs(da - dbb) <= tol)
+    # ... and one jamb's wall runs on along the line, so that two doors
+    # facing each other across a corridor do not make a crossing of it.
+    pair &= inline_a | inline_b
+    # A door hard against a perpendicular wall: one jamb a wall end seen from
+    # both sides with its wall in line, the other jamb on the perpendicular wall.
+    both_a = np.isfinite(depth_a[1.0]) & np.isfinite(depth_a[-1.0])
+    both_b = np.isfinite(depth_b[1.0]) & np.isfinite(depth_b[-1.0])
+    corner = (both_a & inline_a & across_b) | (both_b & inline_b & across_a)
+    mid = (a + b) / 2
+    accept = pair | corner
+    order = sorted(np.flatnonzero(accept), key=lambda i: (not pair[i], round(float(width[i]), 6), tuple(s[i])))
+    kept: list[int] = []
+    sup = p.suppress_distance / res
+    for i in order:
+        if all(math.dist(mid[i], mid[j]) >= sup and not _crosses(a[i], b[i], a[j], b[j]) for j in kept):
+            kept.append(i)
+    found = []
+    for i in sorted(kept, key=lambda i: tuple(s[i])):
+        ar, ac = int(a[i, 0]), int(a[i, 1])
+        br_, bc_ = int(b[i, 0]), int(b[i, 1])
+        rows, cols = draw_line(ar, ac, br_, bc_)
+        inside = free[rows, cols]
+        if not inside.any():
+            continue
+        jamb_a = (a[i, 0] + v[i, 0] * 0.5, a[i, 1] + v[i, 1] * 0.5)
+        jamb_b = (b[i, 0] - v[i, 0] * 0.5, b[i, 1] - v[i, 1] * 0.5)
+        found.append(_Line(rows[inside], cols[inside], jamb_a, jamb_b, (float(s[i, 0]), float(s[i, 1])),
+                           (float(n[i, 0]), float(n[i, 1])), float(width[i])))
+    return found
+
+
+def _crosses(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> bool:
+    """Whether segments p1-p2 and q1-q2 cross (touching ends do not count)."""
+    def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+        return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
+    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
+    return d1 * d2 < 0 and d3 * d4 < 0
+
+
+# --------------------------------------------------------------------------- the survey's methods
+
+
+def _from_labels(grid: OccupancyGrid, free: np.ndarray, p: SegmentParams) -> Segmentation:
+    """Run one of the survey's label methods, then take doors as the region boundaries' crossings."""
+    from scipy import ndimage
+
+    from tsm_kg.topology import segment_survey as survey
+
+    res = float(grid.resolution)
+    limits = dict(min_area=p.min_room_area, max_area=p.max_room_area)
+    if p.method == "morphological":
+        raw = survey.morphological(free, res, **limits)
+    elif p.method == "distance":
+        raw = survey.distance(free, res, **limits)
+    else:
+        raw = survey.voronoi(free, res, min_area=p.min_room_area, neighbourhood=p.critical_radius * 3,
+                             max_door_width=p.max_door_width)
+    grid_free = grid.state == FREE
+    labels = _fill_labels(raw, grid_free, p, res)
+    labels[~grid_free] = 0
+    labels = survey.renumber(labels)
+    openings = [Opening(_world(grid, *ja), _world(grid, *jb), (u, v), round(w * res, 6))
+                for ja, jb, (u, v), w in survey.boundary_doors(labels, grid_free)]
+    if p.merge_through_gaps:
+        labels, openings = _merge_through_gaps(labels, openings, grid)
+    openings.sort(key=lambda o: (o.regions, o.a, o.b))
+    n_rooms = int(labels.max())
+    boxes = ndimage.find_objects(labels, max_label=n_rooms)
+    positions = tuple(_deepest(labels, i, boxes[i - 1], grid) for i in range(1, n_rooms + 1))
+    return Segmentation(labels, tuple(openings), positions)
+
+
+def _necks(free: np.ndarray, mid: np.ndarray, v: np.ndarray, n: np.ndarray, need: np.ndarray,
+           p: SegmentParams, res: float) -> np.ndarray:
+    """Whether the free width parallel to each line (direction ``v``) reaches ``need`` cells on both sides."""
+    cap = int(math.ceil(need.max())) + 2
+    along = np.arange(1, cap + 1, dtype=float)
+    offsets = np.arange(max(2.0, 0.15 / res), p.widen_reach / res + 1e-9, max(1.0, p.widen_reach / res / 10))
+    out = np.ones(len(mid), dtype=bool)
+    for side in (1.0, -1.0):
+        grows = np.zeros(len(mid), dtype=bool)
+        for off in offsets:
+            qr = mid[:, 0] + side * n[:, 0] * off
+            qc = mid[:, 1] + side * n[:, 1] * off
+            run = np.ones(len(mid))
+            for sign in (1.0, -1.0):
+                blocked = ~_free_at(free, qr[:, None] + sign * v[:, 0, None] * along,
+                                    qc[:, None] + sign * v[:, 1, None] * along)
+                run += np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), cap)
+            grows |= _free_at(free, qr, qc) & (run >= need)
+        out &= grows
+    return out
