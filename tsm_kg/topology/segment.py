@@ -118,6 +118,8 @@ class SegmentParams:
     #: ``passage``: an obstacle piece that touches no unknown space and is
     #: shorter than this stands free (furniture, a pillar): no jamb.
     island_extent: float = 2.5
+    #: ``passage``: a free-standing piece at least 1 m long and thinner than this is a wall stub, not furniture.
+    wall_max_thickness: float = 0.45
     #: ``passage``: how far past a jamb, along the door line, free space must
     #: reach for the wall to count as ending there (the jamb is a wall end).
     end_reach: float = 0.25
@@ -817,7 +819,12 @@ def _island_mask(grid: OccupancyGrid, free: np.ndarray, p: SegmentParams) -> np.
     for i, sl in enumerate(ndimage.find_objects(pieces), start=1):
         if sl is not None and not anchored[i]:
             extent = math.hypot(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * res
-            anchored[i] = extent >= p.island_extent
+            if extent < 1.0 or extent >= p.island_extent:
+                anchored[i] = extent >= p.island_extent
+                continue
+            # A wall stub between doors is thin; furniture is a solid block.
+            inner = ndimage.distance_transform_edt(np.pad(pieces[sl] == i, 1))
+            anchored[i] = 2 * float(inner.max()) * res < p.wall_max_thickness
     anchored[0] = True
     return ~anchored[pieces]
 
@@ -830,6 +837,9 @@ def _free_at(free: np.ndarray, rr: np.ndarray, cc: np.ndarray) -> np.ndarray:
     out = np.zeros(ri.shape, dtype=bool)
     out[inside] = free[ri[inside], ci[inside]]
     return out
+
+
+_DEBUG: list | None = None
 
 
 def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray,
@@ -892,10 +902,22 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     # The medial cell sits midway and the crossing is as short as its clearance allows
     # (a slanted line across a corridor is longer than twice the clearance).
     ok = has & (span > 1) & (db <= dn + 2.0) & (width >= p.min_door_width) & (width <= p.max_door_width)
+    if _DEBUG is not None:
+        _DEBUG.append(dict(s=s.copy(), a=a.copy(), b=b.copy(), width=width.copy(), has=has, db=db, dn=dn, span=span))
     islands = _island_mask(grid, free, p)
     ai, bi = a.astype(np.int64), b.astype(np.int64)
     ok &= ~islands[ai[:, 0], ai[:, 1]] & ~islands[bi[:, 0], bi[:, 1]]
     idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return []
+    # A jamb is on a wall, not on a block of furniture standing against one:
+    # near it, the obstacle is no thicker than a wall.
+    from scipy import ndimage
+
+    inner = ndimage.distance_transform_edt(~free)
+    thin = (_thickness(inner, a[idx], 0.45 / res) * res < p.wall_max_thickness) & \
+           (_thickness(inner, b[idx], 0.45 / res) * res < p.wall_max_thickness)
+    idx = idx[thin]
     if idx.size == 0:
         return []
     a, b, s, width, span = a[idx], b[idx], s[idx], width[idx], span[idx]
@@ -918,20 +940,29 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     tol = 0.15 / res + 2.0
     out_steps = np.arange(0.0, p.inline_length / res + 1.0)
 
-    def walled(jamb: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        # Obstacle (or a cell beside it) all the way from the jamb along `direction`.
-        rr = jamb[:, 0, None] + direction[:, 0, None] * out_steps
-        cc = jamb[:, 1, None] + direction[:, 1, None] * out_steps
+    def walled(jamb: np.ndarray, direction: np.ndarray, shifts: np.ndarray | None = None) -> np.ndarray:
+        # Obstacle (or a cell beside it) all the way from the jamb along
+        # `direction`, on a path through the jamb or shifted across by one of `shifts`.
+        shifts = np.zeros(1) if shifts is None else shifts
+        side_r = np.array([-direction[:, 1], direction[:, 0]]).T
+        rr = (jamb[:, 0, None, None] + side_r[:, 0, None, None] * shifts[None, :, None]
+              + direction[:, 0, None, None] * out_steps)
+        cc = (jamb[:, 1, None, None] + side_r[:, 1, None, None] * shifts[None, :, None]
+              + direction[:, 1, None, None] * out_steps)
         ri_ = np.clip(np.rint(rr).astype(np.int64), 0, free.shape[0] - 1)
         ci_ = np.clip(np.rint(cc).astype(np.int64), 0, free.shape[1] - 1)
-        return ((~free[ri_, ci_]) | (dist_cells[ri_, ci_] <= 1.5)).all(axis=1)
+        return ((~free[ri_, ci_]) | (dist_cells[ri_, ci_] <= 1.5)).all(axis=2).any(axis=1)
+
+    # The crossing found may lie a little inside a doorway or a branch, off
+    # the line of the wall it opens: look for that wall up to 0.3 m across.
+    shift = np.arange(-0.3 / res, 0.3 / res + 1e-9)
 
     depth_a = {side: ends(a, -v, side) for side in (1.0, -1.0)}
     depth_b = {side: ends(b, v, side) for side in (1.0, -1.0)}
     # In line: the jamb's wall runs on outward along the door line (the
     # opening is in that wall). Across: a wall runs through the jamb at a
     # right angle to the line, both ways.
-    inline_a, inline_b = walled(a, -v), walled(b, v)
+    inline_a, inline_b = walled(a, -v, shift), walled(b, v, shift)
     across_a = walled(a, n) & walled(a, -n)
     across_b = walled(b, n) & walled(b, -n)
     pair = np.zeros(len(idx), dtype=bool)
@@ -940,7 +971,8 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
         # Both walls end at the same depth: the two jambs of one opening (a
         # door, two doors sharing a partition's end, a branch's mouth). A
         # door farther along the opposite wall ends it deeper: no jamb.
-        pair |= np.isfinite(da) & np.isfinite(dbb) & (np.abs(da - dbb) <= tol)
+        with np.errstate(invalid="ignore"):
+            pair |= np.isfinite(da) & np.isfinite(dbb) & (np.abs(da - dbb) <= tol)
     # ... and one jamb's wall runs on along the line, so that two doors
     # facing each other across a corridor do not make a crossing of it.
     pair &= inline_a | inline_b
@@ -951,6 +983,9 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     corner = (both_a & inline_a & across_b) | (both_b & inline_b & across_a)
     mid = (a + b) / 2
     accept = pair | corner
+    if _DEBUG is not None:
+        _DEBUG.append(dict(a=a, b=b, s=s, width=width, pair=pair, corner=corner, inline_a=inline_a, inline_b=inline_b,
+                           depth_a=depth_a, depth_b=depth_b, across_a=across_a, across_b=across_b))
     order = sorted(np.flatnonzero(accept), key=lambda i: (not pair[i], round(float(width[i]), 6), tuple(s[i])))
     kept: list[int] = []
     sup = p.suppress_distance / res
@@ -1035,3 +1070,15 @@ def _necks(free: np.ndarray, mid: np.ndarray, v: np.ndarray, n: np.ndarray, need
             grows |= _free_at(free, qr, qc) & (run >= need)
         out &= grows
     return out
+
+
+def _thickness(inner: np.ndarray, points: np.ndarray, radius: float) -> np.ndarray:
+    """Twice the largest obstacle depth (``inner``: distance to free space) within ``radius`` cells of each point."""
+    step = max(1.0, radius / 8)
+    g = np.arange(-radius, radius + 1e-9, step)
+    dr, dc = np.meshgrid(g, g, indexing="ij")
+    keep = dr ** 2 + dc ** 2 <= radius ** 2
+    dr, dc = dr[keep], dc[keep]
+    rr = np.clip(np.rint(points[:, 0, None] + dr).astype(np.int64), 0, inner.shape[0] - 1)
+    cc = np.clip(np.rint(points[:, 1, None] + dc).astype(np.int64), 0, inner.shape[1] - 1)
+    return 2 * inner[rr, cc].max(axis=1)
