@@ -839,9 +839,6 @@ def _free_at(free: np.ndarray, rr: np.ndarray, cc: np.ndarray) -> np.ndarray:
     return out
 
 
-_DEBUG: list | None = None
-
-
 def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray,
                    p: SegmentParams) -> list[_Line]:
     """Door lines as the shortest crossings between two jambs, at any angle.
@@ -902,8 +899,6 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     # The medial cell sits midway and the crossing is as short as its clearance allows
     # (a slanted line across a corridor is longer than twice the clearance).
     ok = has & (span > 1) & (db <= dn + 2.0) & (width >= p.min_door_width) & (width <= p.max_door_width)
-    if _DEBUG is not None:
-        _DEBUG.append(dict(s=s.copy(), a=a.copy(), b=b.copy(), width=width.copy(), has=has, db=db, dn=dn, span=span))
     islands = _island_mask(grid, free, p)
     ai, bi = a.astype(np.int64), b.astype(np.int64)
     ok &= ~islands[ai[:, 0], ai[:, 1]] & ~islands[bi[:, 0], bi[:, 1]]
@@ -937,7 +932,7 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
         clear = _free_at(free, qr, qc).all(axis=2)
         return np.where(clear.any(axis=1), depths[np.argmax(clear, axis=1)], np.inf)
 
-    tol = 0.15 / res + 2.0
+    tol = p.wall_max_thickness / res + 1.0
     out_steps = np.arange(0.0, p.inline_length / res + 1.0)
 
     def walled(jamb: np.ndarray, direction: np.ndarray, shifts: np.ndarray | None = None) -> np.ndarray:
@@ -983,15 +978,22 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     corner = (both_a & inline_a & across_b) | (both_b & inline_b & across_a)
     mid = (a + b) / 2
     accept = pair | corner
-    if _DEBUG is not None:
-        _DEBUG.append(dict(a=a, b=b, s=s, width=width, pair=pair, corner=corner, inline_a=inline_a, inline_b=inline_b,
-                           depth_a=depth_a, depth_b=depth_b, across_a=across_a, across_b=across_b))
-    order = sorted(np.flatnonzero(accept), key=lambda i: (not pair[i], round(float(width[i]), 6), tuple(s[i])))
+    double = pair & inline_a & inline_b
+    order = sorted(np.flatnonzero(accept),
+                   key=lambda i: (not double[i], not pair[i], round(float(width[i]), 6), tuple(s[i])))
     kept: list[int] = []
     sup = p.suppress_distance / res
+    share = 0.25 / res
     for i in order:
-        if all(math.dist(mid[i], mid[j]) >= sup and not _crosses(a[i], b[i], a[j], b[j]) for j in kept):
-            kept.append(i)
+        if not all(math.dist(mid[i], mid[j]) >= sup and not _crosses(a[i], b[i], a[j], b[j]) for j in kept):
+            continue
+        # A partition's end is the shared jamb of the doors on either side of
+        # it, in line with each other; a crossing from it at an angle (across
+        # the corridor to the wall opposite) is no door of its own.
+        if any(min(math.dist(e, f) for e in (a[i], b[i]) for f in (a[j], b[j])) <= share
+               and abs(float(v[i] @ v[j])) < 0.87 for j in kept):
+            continue
+        kept.append(i)
     found = []
     for i in sorted(kept, key=lambda i: tuple(s[i])):
         ar, ac = int(a[i, 0]), int(a[i, 1])
