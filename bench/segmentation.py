@@ -48,7 +48,9 @@ def _group(case) -> str:
 def _score(case, method: str):
     grid, truth, doors = case.draw()
     t0 = time.perf_counter()
-    seg = segment(grid, method=method)
+    # "passage+" is what `tsm-kg topology --auto` writes: rooms the raw map
+    # still joins away from a door are merged, so that the annotation builds.
+    seg = segment(grid, method=method.rstrip("+"), merge_through_gaps=method.endswith("+"))
     secs = time.perf_counter() - t0
     found = [DoorRecord(o.a, o.b, o.regions) for o in seg.openings]
     return grid, seg, evaluate_segmentation(seg.labels, found, truth, doors, resolution=grid.resolution), secs
@@ -56,7 +58,8 @@ def _score(case, method: str):
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated (default: all)")
+    parser.add_argument("--methods", default=",".join(("passage+",) + METHODS),
+                        help="comma-separated (default: all, and passage+ as topology --auto runs it)")
     parser.add_argument("--part", choices=("tune", "held", "all"), default="all")
     parser.add_argument("--detail", action="store_true", help="one row per map as well")
     parser.add_argument("--plots", type=Path, help="write a PNG per map and method into this folder")
@@ -65,6 +68,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", help="comma-separated case names")
     args = parser.parse_args(argv)
     methods = [m for m in args.methods.split(",") if m]
+    unknown = [m for m in methods if m.rstrip("+") not in METHODS]
+    if unknown:
+        parser.error(f"unknown method(s) {unknown}; known: {list(METHODS)} (a + merges through gaps)")
     held = {"tune": False, "held": True, "all": None}[args.part]
     cases = segmentation_set(held)
     if args.only:
@@ -132,7 +138,7 @@ def _speed(methods: list[str]) -> None:
     print(f"  baseline (one distance transform): {base:.2f} s")
     for method in methods:
         t0 = time.perf_counter()
-        seg = segment(grid, method=method)
+        seg = segment(grid, method=method.rstrip("+"), merge_through_gaps=method.endswith("+"))
         secs = time.perf_counter() - t0
         print(f"  {method:<14} {secs:6.2f} s = {secs / base:5.1f} x baseline; {seg.n_rooms} rooms, {len(seg.openings)} doors")
 
@@ -150,7 +156,7 @@ def _real(methods: list[str], plots: Path | None) -> None:
         print(f"{name}: {grid.width}x{grid.height} cells at {grid.resolution} m, {free_m2:.0f} m^2 free")
         for method in methods:
             t0 = time.perf_counter()
-            seg = segment(grid, method=method)
+            seg = segment(grid, method=method.rstrip("+"), merge_through_gaps=method.endswith("+"))
             secs = time.perf_counter() - t0
             print(f"  {method:<14} {seg.n_rooms:>3} rooms, {len(seg.openings):>3} doors, {secs:.2f} s")
             if plots:

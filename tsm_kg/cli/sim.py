@@ -15,10 +15,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(topology_rooms.yaml) and its ground truth (truth.json).",
     )
     p.add_argument("out", type=Path, help="output folder")
-    p.add_argument("--layout", choices=("demo", "office"), default="demo", help="floor plan (default: demo)")
+    p.add_argument("--layout", default="demo", metavar="LAYOUT",
+                   help="demo (default), office, or seg:NAME, a floor plan of the segmentation set "
+                   "(writes map.yaml/pgm and regions.png; names in docs/topology-auto.md)")
     p.add_argument("--noise", type=float, default=0.0, help="sensor noise level of the grid (default 0: off)")
     p.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
-    p.set_defaults(func=_sim)
+    p.set_defaults(func=_sim, parser=p)
 
     m = sub.add_parser(
         "mrpt2map",
@@ -37,6 +39,14 @@ def _sim(args: argparse.Namespace) -> int:
     from tsm_kg.sim.layouts import LAYOUTS
     from tsm_kg.sim.write import write_house
 
+    if args.layout.startswith("seg:"):
+        from tsm_kg.sim.floorplans import case_named, write_case
+
+        for role, path in write_case(case_named(args.layout[4:]), args.out).items():
+            print(f"{role}: {path}")
+        return 0
+    if args.layout not in LAYOUTS:
+        args.parser.error(f"argument --layout: invalid choice {args.layout!r} (demo, office or seg:NAME)")
     for role, path in write_house(LAYOUTS[args.layout](), args.out, noise=args.noise, seed=args.seed).items():
         print(f"{role}: {path}")
     return 0

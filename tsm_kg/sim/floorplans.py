@@ -35,8 +35,10 @@ Examples
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -48,7 +50,7 @@ Point = tuple[float, float]
 
 __all__ = [
     "FloorPlan", "PlanRoom", "PlanDoor", "Noise", "SegCase", "rasterise_plan", "random_office",
-    "furnish", "PLANS", "segmentation_set", "two_room_plan",
+    "furnish", "PLANS", "segmentation_set", "two_room_plan", "write_case", "case_named",
 ]
 
 
@@ -570,6 +572,14 @@ def rasterise_plan(
         door_recs.append(DoorRecord(d.a, d.b, (index[d.rooms[0]], index[d.rooms[1]])))
     for poly in plan.furniture:
         state[_poly_mask(grid, poly) & (state == FREE)] = OCCUPIED
+    # A slanted wall drawn by cell centres (or cut by a door's band) can touch
+    # itself only at corners; a real wall is solid, so close those gaps.
+    for _ in range(2):
+        occ = state == OCCUPIED
+        d1 = occ[:-1, :-1] & occ[1:, 1:] & ~occ[:-1, 1:] & ~occ[1:, :-1]
+        d2 = occ[:-1, 1:] & occ[1:, :-1] & ~occ[:-1, :-1] & ~occ[1:, 1:]
+        state[:-1, 1:][d1] = OCCUPIED
+        state[:-1, :-1][d2] = OCCUPIED
     if outdoor_ids and noise is not None:
         # The laser's reach ends raggedly outdoors.
         out = np.isin(truth, outdoor_ids) & (state == FREE)
@@ -702,3 +712,24 @@ def segmentation_set(held_back: bool | None = None) -> list[SegCase]:
     ]
     cases: Iterable[SegCase] = tune + held if held_back is None else (held if held_back else tune)
     return list(cases)
+
+
+def case_named(name: str) -> SegCase:
+    """The case of :func:`segmentation_set` called ``name``; a :class:`FormatError` lists the names otherwise."""
+    cases = {c.name: c for c in segmentation_set()}
+    if name not in cases:
+        raise FormatError(f"unknown floor plan {name!r}; known: {', '.join(sorted(cases))}")
+    return cases[name]
+
+
+def write_case(case: SegCase, out_dir: str | os.PathLike[str]) -> dict[str, Path]:
+    """Write a case as ``map.yaml`` + ``map.pgm`` (ROS map) and ``regions.png`` (its true regions, one colour each)."""
+    from tsm_kg.io.regions import write_regions
+    from tsm_kg.io.rosmap import write_map
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    grid, truth, _ = case.draw()
+    write_map(grid, out / "map.yaml")
+    write_regions(out / "regions.png", truth)
+    return {"map": out / "map.yaml", "regions": out / "regions.png"}

@@ -101,7 +101,8 @@ def build_topomap_file(
 
 
 def auto_annotation_file(
-    map_yaml: str | os.PathLike[str], out_path: str | os.PathLike[str], *, seal: bool = False
+    map_yaml: str | os.PathLike[str], out_path: str | os.PathLike[str], *, seal: bool = False,
+    method: str = "passage",
 ):
     """Propose a topology annotation for a ROS map (automatic segmentation) and write it to ``out_path``.
 
@@ -111,7 +112,9 @@ def auto_annotation_file(
     instead, which keeps rooms apart that noisy walls join through small
     gaps: the gaps are walled up in a copy of the map, written beside the
     annotation as ``<stem>.map.yaml`` / ``<stem>.map.pgm``, and the annotation
-    points at that copy. Returns the :class:`~tsm_kg.model.Annotation`.
+    points at that copy. ``method`` names the segmentation method
+    (:data:`tsm_kg.topology.segment.METHODS`). Returns the
+    :class:`~tsm_kg.model.Annotation`.
     """
     from tsm_kg.io import annotation as annotation_io
     from tsm_kg.io.rosmap import load_map, write_map
@@ -121,10 +124,11 @@ def auto_annotation_file(
     grid = load_map(map_yaml)
     if seal:
         sealed_yaml = out.with_name(f"{out.stem}.map.yaml")
-        ann, sealed = auto_annotate_sealed(grid, sealed_yaml.name)
+        ann, sealed = auto_annotate_sealed(grid, sealed_yaml.name, method=method)
         write_map(sealed, sealed_yaml)
     else:
         map_ref = Path(os.path.relpath(Path(map_yaml).absolute(), out.parent.absolute())).as_posix()
-        ann = auto_annotate(grid, map_ref)
+        ann = auto_annotate(grid, map_ref, method=method)
     annotation_io.write(ann, out)
     return ann
+

@@ -190,3 +190,90 @@ def doors_of_annotation(annotation: Annotation) -> list[DoorRecord]:
         DoorRecord(d.a, d.b, None if d.rooms is None else (index[d.rooms[0]], index[d.rooms[1]]))
         for d in annotation.doors
     ]
+
+
+def annotation_labels(grid, annotation: Annotation, source: str = "") -> np.ndarray:
+    """The label image of an annotation: room ``k`` (its ``k``-th room) on its region once the doors are closed.
+
+    Door cells, which the closing leaves unlabelled, go to the room beside
+    them (the nearest labelled cell, within two cells).
+    """
+    from scipy import ndimage
+
+    from tsm_kg.topology.doors import close_doors
+
+    regions = close_doors(grid, annotation, source)
+    lut = np.zeros(int(regions.labels.max()) + 1, dtype=np.int32)
+    for k, room in enumerate(annotation.rooms, start=1):
+        lut[regions.room_region[room.id]] = k
+    labels = lut[regions.labels]
+    missing = (grid.state == 0) & (labels == 0)
+    if missing.any() and (labels > 0).any():
+        dist, (ir, ic) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+        take = missing & (dist <= 2.0)
+        labels[take] = labels[ir[take], ic[take]]
+    return labels
+
+
+def true_doors_of_regions(grid, labels: np.ndarray, closing: np.ndarray | None = None) -> list[DoorRecord]:
+    """Doors of a true region image: its closing lines' pieces on free cells, or else the rooms' boundaries.
+
+    ``closing`` is the black mask of a closed-doorways image
+    (:func:`tsm_kg.io.regions.closing_lines`): each 8-connected piece of it
+    on the map's free cells is a doorway line, its jambs at the piece's two
+    ends. Without it, every run of boundary between two rooms is a door
+    (:func:`tsm_kg.topology.segment_survey.boundary_doors`).
+    """
+    from scipy import ndimage
+
+    from tsm_kg.topology.segment_survey import boundary_doors
+
+    def world(r: float, c: float) -> tuple[float, float]:
+        x = grid.origin[0] + (c + 0.5) * grid.resolution
+        y = grid.origin[1] + (grid.height - r - 0.5) * grid.resolution
+        return (round(float(x), 6), round(float(y), 6))
+
+    if closing is None:
+        return [DoorRecord(world(*a), world(*b), rooms) for a, b, rooms, _ in boundary_doors(labels, grid.state == 0)]
+    lines, n = ndimage.label(closing & (grid.state == 0), structure=np.ones((3, 3), dtype=bool))
+    near = ndimage.grey_dilation(labels, size=(3, 3))
+    out = []
+    for i, sl in enumerate(ndimage.find_objects(lines), start=1):
+        if sl is None:
+            continue
+        q = np.argwhere(lines[sl] == i).astype(float) + (sl[0].start, sl[1].start)
+        centre = q.mean(axis=0)
+        axis = np.linalg.svd(q - centre, full_matrices=False)[2][0] if len(q) > 1 else np.array([1.0, 0.0])
+        t = (q - centre) @ axis
+        a, b = centre + axis * (t.min() - 0.5), centre + axis * (t.max() + 0.5)
+        touching = sorted({int(v) for v in near[lines == i] if v > 0})
+        rooms = (touching[0], touching[1]) if len(touching) == 2 else None
+        out.append(DoorRecord(world(*a), world(*b), rooms))
+    return out
+
+
+def evaluate_segmentation_files(map_yaml, topology_yaml, truth_png, *, iou_threshold: float = 0.5,
+                                door_tolerance: float = 0.5) -> SegmentationScores:
+    """Score a topology annotation (e.g. from ``tsm-kg topology --auto``) against a true region image.
+
+    Only the map's free cells are scored: wall and furniture pixels of the
+    truth belong to no room. Raises :class:`~tsm_kg.errors.FormatError` (or
+    a subclass) naming the file when a file is unusable or the image's size
+    is not the map's.
+    """
+    from tsm_kg.io import annotation as annotation_io
+    from tsm_kg.io.regions import closing_lines, read_regions
+    from tsm_kg.io.rosmap import load_map
+
+    grid = load_map(map_yaml)
+    ann = annotation_io.read(topology_yaml)
+    kind, truth = read_regions(truth_png)
+    if truth.shape != grid.state.shape:
+        raise MapError(f"{truth_png}: region image is {truth.shape[1]}x{truth.shape[0]} pixels, "
+                       f"the map {map_yaml} is {grid.width}x{grid.height}")
+    truth = np.where(grid.state == 0, truth, 0)
+    pred = annotation_labels(grid, ann, str(topology_yaml))
+    closing = closing_lines(truth_png) if kind == "closed" else None
+    true_doors = true_doors_of_regions(grid, truth, closing)
+    return evaluate_segmentation(pred, doors_of_annotation(ann), truth, true_doors, resolution=grid.resolution,
+                                 iou_threshold=iou_threshold, door_tolerance=door_tolerance)
