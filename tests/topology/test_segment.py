@@ -141,8 +141,10 @@ def test_empty_and_bad_parameters():
     assert auto_annotate(empty, "m.yaml").rooms == ()
     with pytest.raises(MapError, match=r"unknown segmentation parameter\(s\) \['door_width'\]"):
         segment(empty, door_width=1.0)
-    with pytest.raises(MapError, match="min_door_width=2.0 must be below max_door_width=1.6"):
-        SegmentParams(min_door_width=2.0)
+    with pytest.raises(MapError, match="min_door_width=3.0 must be below max_door_width=2.5"):
+        SegmentParams(min_door_width=3.0)
+    with pytest.raises(MapError, match="segmentation method 'watershed' is not one of"):
+        segment(empty, method="watershed")
     with pytest.raises(MapError, match="gap_width=-1"):
         SegmentParams(gap_width=-1)
 

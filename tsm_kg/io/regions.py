@@ -67,7 +67,7 @@ def read_regions(path: str | os.PathLike[str]) -> tuple[str, np.ndarray]:
         raise FormatError(f"{p}: a region image must be a non-empty 2-D image")
     white = 0xFFFFFF if px.max() > 0xFFFF else int(px.max())
     values = np.unique(px)
-    if values.size <= 2 and set(values.tolist()) <= {0, white}:
+    if white > 0 and values.size <= 2 and set(values.tolist()) <= {0, white}:
         labels, _ = ndimage.label(px == white, structure=ndimage.generate_binary_structure(2, 1))
         return "closed", _scan_order(labels.astype(np.int32))
     room = (px != 0) & (px != 0xFFFFFF)

@@ -909,7 +909,8 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     # near it, the obstacle is no thicker than a wall.
     from scipy import ndimage
 
-    inner = ndimage.distance_transform_edt(~free)
+    # Unknown space behind an outer wall is no part of the wall's thickness.
+    inner = ndimage.distance_transform_edt(~free & (grid.state == OCCUPIED))
     thin = (_thickness(inner, a[idx], 0.45 / res) * res < p.wall_max_thickness) & \
            (_thickness(inner, b[idx], 0.45 / res) * res < p.wall_max_thickness)
     idx = idx[thin]
@@ -979,8 +980,13 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     mid = (a + b) / 2
     accept = pair | corner
     double = pair & inline_a & inline_b
+    # Of equally narrow crossings, the one nearest where the walls end: the
+    # mouth of a branch, not a line somewhere inside it.
+    depth = np.minimum(np.minimum(depth_a[1.0], depth_a[-1.0]), np.inf) + np.minimum(depth_b[1.0], depth_b[-1.0])
+    depth = np.where(np.isfinite(depth), depth, 1e9)
     order = sorted(np.flatnonzero(accept),
-                   key=lambda i: (not double[i], not pair[i], round(float(width[i]), 6), tuple(s[i])))
+                   key=lambda i: (not double[i], not pair[i], int(round(float(width[i]) / res)), float(depth[i]),
+                                  tuple(s[i])))
     kept: list[int] = []
     sup = p.suppress_distance / res
     share = 0.25 / res
