@@ -557,10 +557,12 @@ def _clean(grid: OccupancyGrid, p: SegmentParams) -> np.ndarray:
         free = free | small[blobs]
     r = int(round(p.gap_width / 2 / res))
     if r > 0:
-        yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
-        # (r + 1/2)^2 rounds the disc's tips to three cells rather than one.
-        disc = xx * xx + yy * yy <= (r + 0.5) ** 2
-        free = ndimage.binary_opening(free, structure=disc)
+        # An opening with the disc of radius r + 1/2 (the half rounds the
+        # disc's tips to three cells rather than one), by two distance
+        # transforms: much faster than the morphology with a large disc.
+        reach = r + 0.5
+        inside = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] > reach
+        free = free & (ndimage.distance_transform_edt(~inside) <= reach) if inside.any() else inside
     islands, _ = ndimage.label(free, structure=ndimage.generate_binary_structure(2, 1))
     sizes = np.bincount(islands.ravel()) * res * res
     sizes[0] = 0
