@@ -58,8 +58,8 @@ def test_auto_annotate_the_real_lab_map(tmp_path):
 
     grid = convert_mrpt(_lab_map_or_skip(), tmp_path / "lab.yaml")
     assert grid.state.shape == (650, 700) and grid.resolution == 0.04 and grid.origin == (-10.0, -10.0)
-    # The pure segmentation finds the hall and the alcove behind the round table (two doors);
-    # every room must be a sizeable share of the map's free space, no speck of laser fringe.
+    # Every room must be a sizeable share of the map's free space, no speck of laser fringe
+    # (docs/topology-auto.md shows what each method makes of this map).
     seg = segment(grid)
     free = int((grid.state == 0).sum())
     assert 1 <= seg.n_rooms <= 4

@@ -1,9 +1,22 @@
 """Automatic topology: rooms and doors from the occupancy grid alone.
 
 The paper picks room and door nodes by hand ("manual assistance", IV-B);
-this module proposes them, as an annotation a person can then edit. The
-method is a Voronoi-style segmentation in the spirit of ipa_room_segmentation
-(Bormann et al., ICRA 2016), with a geometric door test of its own:
+this module proposes them, as an annotation a person can then edit.
+``SegmentParams.method`` chooses how:
+
+* ``passage`` (the default, this module's own): doors are the shortest
+  crossings between two jambs, at any angle, where the jambs are wall ends
+  (:func:`_passage_lines` says exactly when); the free space is cut along
+  them and weak regions are merged as in steps 1, 5 and 6 below.
+* ``neck``: the earlier method of this module, steps 1-6 below (critical
+  lines at narrowings of the medial axis, with a widening test).
+* ``voronoi``, ``morphological``, ``distance``: the survey's methods
+  (Bormann et al., ICRA 2016), in :mod:`tsm_kg.topology.segment_survey`;
+  their doors are the boundary runs between regions.
+
+docs/topology-auto.md compares them on a ground-truth set. The ``neck``
+method, a Voronoi-style segmentation in the spirit of ipa_room_segmentation,
+with a geometric door test of its own:
 
 1. **Clean** the free space: occupied specks smaller than ``clutter_area``
    count as free (laser noise, chair legs), and a morphological opening
@@ -43,9 +56,6 @@ method is a Voronoi-style segmentation in the spirit of ipa_room_segmentation
    distance transform, the cell "deepest" inside it); each remaining cut
    is a door ``door_<n>`` whose jambs are the faces of the two wall cells
    at its ends and whose ``rooms`` are the regions on its two sides.
-
-docs/topology-auto.md compares this with the other classic methods and
-gives measured figures.
 
 Examples
 --------

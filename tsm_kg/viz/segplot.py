@@ -44,8 +44,9 @@ def plot_segmentation(grid: OccupancyGrid, seg: Segmentation, path: str | os.Pat
         from tsm_kg.errors import MapError
 
         raise MapError(f"segmentation of shape {labels.shape} does not belong to the grid of shape {grid.state.shape}")
-    palette = colormaps["tab20"].colors
-    colours = np.array([(1.0, 1.0, 1.0)] + [palette[(k * 7) % 20] for k in range(seg.n_rooms)])
+    # tab20 without its two greys, which would read as unknown space.
+    palette = [c for i, c in enumerate(colormaps["tab20"].colors) if i not in (14, 15)]
+    colours = np.array([(1.0, 1.0, 1.0)] + [palette[(k * 7) % len(palette)] for k in range(seg.n_rooms)])
     tinted = colours[labels]
     inside = labels > 0
     image[inside] = 0.45 * image[inside] + 0.55 * tinted[inside]
