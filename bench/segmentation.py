@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.io.truth import DoorRecord
-from tsm_kg.sim.floorplans import FloorPlan, rasterise_plan, random_office, segmentation_set
+from tsm_kg.sim.floorplans import FloorPlan, rasterise_plan, random_office, segmentation_set, two_room_plan
 from tsm_kg.topology.evaluate_segmentation import evaluate_segmentation
 from tsm_kg.topology.segment import METHODS, segment
 
@@ -127,8 +127,11 @@ def _speed(methods: list[str]) -> None:
 
     from tsm_kg.sim.floorplans import rotated
 
-    plan: FloorPlan = rotated(random_office(7), 20)
-    grid, _, _ = rasterise_plan(plan, resolution=0.0175)
+    # A building whose free space spans about 2000 x 2000 cells (segment()
+    # crops to the free cells' box, so unknown margins would cost nothing).
+    plan: FloorPlan = rotated(random_office(7), 42)
+    grid, _, _ = rasterise_plan(plan, resolution=0.0146, margin=0.2)
+    segment(rasterise_plan(two_room_plan(), resolution=0.1)[0])  # imports and first calls, not timed
     print()
     print(f"speed: {grid.width} x {grid.height} cells at {grid.resolution} m ({plan.name}); "
           f"load average {os.getloadavg()[0]:.1f}")

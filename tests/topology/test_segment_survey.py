@@ -15,7 +15,7 @@ def test_every_method_splits_two_rooms_at_their_door(method):
     grid, truth, _ = rasterise_plan(two_room_plan(), resolution=0.1)
     # The morphological method keeps the first part within the area limits:
     # the whole 24 m^2 plan, unless the upper limit is below it.
-    seg = segment(grid, method=method, max_room_area=20.0)
+    seg = segment(grid, method=method, max_room_area=15.0)
     assert seg.n_rooms == 2
     # Each true room lies (almost) wholly in one region, a different one each.
     owners = [np.bincount(seg.labels[truth == k]).argmax() for k in (1, 2)]

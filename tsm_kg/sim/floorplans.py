@@ -34,9 +34,10 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -407,16 +408,24 @@ def furnish(plan: FloorPlan, seed: int, per_room: tuple[int, int] = (2, 5)) -> F
     for k, room in enumerate(plan.rooms, start=1):
         if room.outdoor or room.id.startswith(("corr", "c_", "main", "north", "south", "branch", "link", "hall")):
             continue
-        inside = (truth == k) & free
-        if inside.sum() * res * res < 6:
+        full = (truth == k) & free
+        if full.sum() * res * res < 6:
             continue
-        clear = ndimage.distance_transform_edt(inside) * res
+        # Work in the room's box (plus a margin): whole-map morphology per try is slow.
+        rows_, cols_ = np.nonzero(full)
+        m = int(1.0 / res)
+        box = (slice(max(0, rows_.min() - m), rows_.max() + m + 1), slice(max(0, cols_.min() - m), cols_.max() + m + 1))
+        inside = np.zeros_like(full)
+        inside[box] = full[box]
+        clear = np.zeros(full.shape)
+        clear[box] = ndimage.distance_transform_edt(full[box]) * res
         n = int(rng.integers(per_room[0], per_room[1] + 1))
         tries = 0
         while n > 0 and tries < 60:
             tries += 1
             w, h = float(rng.uniform(0.5, 2.0)), float(rng.uniform(0.4, 1.0))
-            rows, cols = np.nonzero(inside & (clear > 0.05))
+            rows, cols = np.nonzero(inside[box] & (clear[box] > 0.05))
+            rows, cols = rows + box[0].start, cols + box[1].start
             if rows.size == 0:
                 break
             i = int(rng.integers(rows.size))
@@ -427,7 +436,8 @@ def furnish(plan: FloorPlan, seed: int, per_room: tuple[int, int] = (2, 5)) -> F
             if not mask.any() or (mask & ~inside).sum() > 0.25 * mask.sum():
                 continue
             mask &= inside
-            grown = ndimage.binary_dilation(mask, iterations=int(0.6 / res))
+            grown = np.zeros_like(mask)
+            grown[box] = ndimage.binary_dilation(mask[box], iterations=int(0.6 / res))
             if (grown & placed).any() or (mask & near_door).any():
                 continue
             # Off the wall by 0 (against it) or by a passable 0.6 m or more.
@@ -675,6 +685,12 @@ def segmentation_set(held_back: bool | None = None) -> list[SegCase]:
     ``held_back=None`` gives every case, ``False`` the tuning part, ``True``
     the part kept out of tuning (its own seeds, angles and a plan of its own).
     """
+    cases = _all_cases()
+    return [c for c in cases if held_back is None or c.held_back == held_back]
+
+
+@functools.lru_cache(maxsize=1)
+def _all_cases() -> tuple[SegCase, ...]:
     n = Noise()
     tune: list[SegCase] = [
         SegCase("corridor_office", corridor_office()),
@@ -710,8 +726,7 @@ def segmentation_set(held_back: bool | None = None) -> list[SegCase]:
         SegCase("hospital_f", furnish(hospital_wing(), 32), held_back=True),
         SegCase("curved_f_n", furnish(curved_building(), 33), noise=n, seed=26, held_back=True),
     ]
-    cases: Iterable[SegCase] = tune + held if held_back is None else (held if held_back else tune)
-    return list(cases)
+    return tuple(tune + held)
 
 
 def case_named(name: str) -> SegCase:
