@@ -13,9 +13,10 @@ from tsm_kg.topology.segment_survey import boundary_doors, renumber
 @pytest.mark.parametrize("method", ["morphological", "distance", "voronoi", "neck", "passage"])
 def test_every_method_splits_two_rooms_at_their_door(method):
     grid, truth, _ = rasterise_plan(two_room_plan(), resolution=0.1)
-    # The morphological method keeps the first part within the area limits:
-    # the whole 24 m^2 plan, unless the upper limit is below it.
-    seg = segment(grid, method=method, max_room_area=15.0)
+    # The morphological method keeps the first part that erodes to within
+    # the area limits: both rooms as one (12.5 m^2 at 0.4 m), unless the
+    # upper limit is below that until the 0.9 m door closes.
+    seg = segment(grid, method=method, max_room_area=10.0)
     assert seg.n_rooms == 2
     # Each true room lies (almost) wholly in one region, a different one each.
     owners = [np.bincount(seg.labels[truth == k]).argmax() for k in (1, 2)]
