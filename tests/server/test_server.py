@@ -505,8 +505,9 @@ def alive(pid: int) -> bool:
         return False
 
 
-@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
-def test_cli_serve_prints_the_url_answers_and_stops_on_a_signal(tmp_path, signame):
+@pytest.mark.parametrize(("signame", "inherited"), [("SIGINT", "default"), ("SIGTERM", "default"),
+                                                   ("SIGINT", "ignored")])
+def test_cli_serve_prints_the_url_answers_and_stops_on_a_signal(tmp_path, signame, inherited):
     import signal
     import sys
 
@@ -514,8 +515,15 @@ def test_cli_serve_prints_the_url_answers_and_stops_on_a_signal(tmp_path, signam
 
     tsmjson.write(small_map(), tmp_path / "tsm.json")
     exe = Path(sys.executable).with_name("tsm-kg")
+
+    def start() -> None:
+        # A shell starts a background job (`make test &`) with SIGINT ignored, and Python then
+        # installs no Ctrl-C handler of its own: the server must still stop on SIGINT.
+        if inherited == "ignored":
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
     proc = subprocess.Popen([str(exe), "serve", str(tmp_path), "--port", "0", "--timeout", "3", "--max-results", "2"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=start)
     try:
         line = proc.stdout.readline()
         assert line.startswith(f"serving {tmp_path} at http://127.0.0.1:") and "/sparql" in line
@@ -530,7 +538,7 @@ def test_cli_serve_prints_the_url_answers_and_stops_on_a_signal(tmp_path, signam
         assert len(helpers) >= 3  # the zygote and its workers
     finally:
         proc.send_signal(getattr(signal, signame))
-        out, err = proc.communicate(timeout=15)
+        out, err = proc.communicate(timeout=5)
     assert proc.returncode == 0 and "stopped" in err
     deadline = time.monotonic() + 10
     while any(alive(p) for p in helpers) and time.monotonic() < deadline:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import http.client
 import json
+import socket
 import threading
 import urllib.parse
 from pathlib import Path
@@ -370,8 +371,23 @@ def test_other_routes(server):
 
 
 def test_body_limits(server):
-    status, _, body = call(server, "POST", "/sparql", b"x" * ((1 << 20) + 1), {"Content-Type": "application/sparql-query"})
-    assert status == 413
+    # The client announces a body over the limit and reads the answer before sending it, as a client
+    # that honours an early answer does; the server answers 413 at once and closes politely.
+    with socket.create_connection(server.server_address[:2], timeout=30) as sock:
+        sock.sendall(b"POST /sparql HTTP/1.1\r\nHost: x\r\nContent-Type: application/sparql-query\r\n"
+                     b"Content-Length: %d\r\n\r\n" % ((1 << 20) + 1))
+        response = http.client.HTTPResponse(sock)
+        response.begin()
+        assert response.status == 413 and response.getheader("Connection") == "close"
+        assert b"over the limit of 1048576" in response.read()
+    # A client that sends the whole body anyway still reads the 413: the server drains what it sends
+    # before closing, so no reset destroys the answer.
+    with socket.create_connection(server.server_address[:2], timeout=30) as sock:
+        head = b"POST /sparql HTTP/1.1\r\nHost: x\r\nContent-Type: application/sparql-query\r\nContent-Length: %d\r\n\r\n"
+        sock.sendall(head % ((1 << 20) + 1) + b"x" * ((1 << 20) + 1))
+        response = http.client.HTTPResponse(sock)
+        response.begin()
+        assert response.status == 413 and b"over the limit" in response.read()
     conn = http.client.HTTPConnection(*server.server_address[:2], timeout=30)
     with contextlib.closing(conn):
         conn.putrequest("POST", "/sparql")

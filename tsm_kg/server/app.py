@@ -163,6 +163,9 @@ _PREFIXES = {
 _UPDATE_KEYWORDS = ("INSERT", "DELETE", "LOAD", "CLEAR", "CREATE", "DROP", "COPY", "MOVE", "ADD", "WITH")
 _READ_ONLY_MESSAGE = "this endpoint is read-only: SPARQL Update is refused"
 MAX_BODY_BYTES = 1 << 20
+# How long, and how many bytes, a connection refused for its body size is drained before it closes.
+_LINGER_S = 2.0
+_LINGER_BYTES = 4 * MAX_BODY_BYTES
 
 
 # --------------------------------------------------------------------------- content negotiation
@@ -880,7 +883,9 @@ class _Handler(BaseHTTPRequestHandler):
             raise _BadRequest(400, f"bad Content-Length {length!r}") from None
         if size > MAX_BODY_BYTES:
             self.close_connection = True
-            raise _BadRequest(413, f"request body of {size} bytes is over the limit of {MAX_BODY_BYTES}")
+            self._linger = True
+            raise _BadRequest(413, f"request body of {size} bytes is over the limit of {MAX_BODY_BYTES}",
+                              (("Connection", "close"),))
         return self.rfile.read(size)
 
     def _drain(self) -> None:
@@ -904,6 +909,26 @@ class _Handler(BaseHTTPRequestHandler):
         self.end_headers()
         if not head:
             self.wfile.write(response.body)
+
+    def finish(self) -> None:
+        # Closing a socket with unread bytes in its receive buffer makes the kernel send a
+        # reset, which can destroy a 413 answer before the client has read it. So stop
+        # writing, then read and drop what the client still sends, for a bounded time.
+        if getattr(self, "_linger", False):
+            try:
+                self.wfile.flush()
+                self.connection.shutdown(socket.SHUT_WR)
+                self.connection.settimeout(_LINGER_S)
+                deadline = time.monotonic() + _LINGER_S
+                dropped = 0
+                while time.monotonic() < deadline and dropped < _LINGER_BYTES:
+                    chunk = self.connection.recv(65536)
+                    if not chunk:
+                        break
+                    dropped += len(chunk)
+            except OSError:
+                pass
+        super().finish()
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 - the base class's name
         log.info("%s %s", self.address_string(), format % args)
@@ -1132,18 +1157,20 @@ def serve(
     page = Path(path) / "index.html"
     server = make_server(km, host, port, timeout_s=timeout_s, max_results=max_results, workers=workers,
                          prefixes=PREFIXES, page=page if page.is_file() else None)
-    previous = None
+    previous = {}
     if threading.current_thread() is threading.main_thread():
-        # SIGTERM (a service manager stopping us) ends the server like Ctrl-C.
-        previous = signal.signal(signal.SIGTERM, _interrupt)
+        # SIGTERM (a service manager stopping us) ends the server like Ctrl-C. SIGINT gets our
+        # handler too: a process started with SIGINT ignored (a shell's background job) has no
+        # KeyboardInterrupt handler from Python, and would not stop on Ctrl-C otherwise.
+        previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         if ready is not None:
             ready(server.url)
         server.serve_forever()
     finally:
         server.server_close()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _interrupt(signum: int, frame: Any) -> None:
