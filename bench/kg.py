@@ -296,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from tsm_kg.kg import reason
     from tsm_kg.io.rdf.emit import emit
-    from tsm_kg.server.app import make_server
+    from tsm_kg.server import make_server
     from tsm_kg.kg.store import TsmStore, query_names
 
     figures: dict[str, object] = {}

@@ -1,7 +1,7 @@
 """The SPARQL endpoint driven by real clients, answers compared with Oxigraph's own server.
 
 Every client (SPARQLWrapper, rdflib's SPARQLStore, Debian's ``roqet``) asks
-the same question of ``tsm_kg.server.app`` and of ``oxigraph
+the same question of ``tsm_kg.server`` and of ``oxigraph
 serve-read-only`` started on the same data, and the parsed answers must be
 equal. The data is ``tests/data/kg/two_maps.trig``: two small maps in two
 named graphs, with literals that exercise CSV quoting, language tags,
@@ -29,7 +29,7 @@ from pathlib import Path
 import pyoxigraph as ox
 import pytest
 
-from tsm_kg.server.app import make_server
+from tsm_kg.server import make_server
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "kg" / "two_maps.trig"
 OXIGRAPH = Path(os.environ.get("VIRTUAL_ENV", Path(__file__).resolve().parents[2] / ".venv")) / "bin" / "oxigraph"
@@ -523,7 +523,8 @@ def test_cli_serve_prints_the_url_answers_and_stops_on_a_signal(tmp_path, signam
             signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     proc = subprocess.Popen([str(exe), "serve", str(tmp_path), "--port", "0", "--timeout", "3", "--max-results", "2"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=start)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=start,
+                            env=dict(os.environ, TSM_KG_EMBEDDINGS="0"))
     try:
         line = proc.stdout.readline()
         assert line.startswith(f"serving {tmp_path} at http://127.0.0.1:") and "/sparql" in line

@@ -37,7 +37,7 @@ from pathlib import Path
 import pyoxigraph as ox
 import pytest
 
-from tsm_kg.server.app import GRAPH_TYPES, SOLUTION_TYPES, make_server, negotiate
+from tsm_kg.server import GRAPH_TYPES, SOLUTION_TYPES, make_server, negotiate
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "kg" / "two_maps.trig"
 GA = "https://example.org/graph/house_a"
@@ -329,7 +329,8 @@ def test_format_parameter_beats_accept_and_falls_back(server):
     query = Q("SELECT ?x { VALUES ?x { 1 } }")
     status, headers, body = call(server, "GET", f"/sparql?query={query}&format=tsv", headers={"Accept": "application/sparql-results+json"})
     assert headers["content-type"].startswith("text/tab-separated-values")
-    assert body == b'?x\n"1"^^<http://www.w3.org/2001/XMLSchema#integer>\n'
+    # pyoxigraph (and Oxigraph's server) write TSV terms in their short Turtle form.
+    assert body == b'?x\n1\n'
     status, headers, _ = call(server, "GET", f"/sparql?query={query}&format=application/sparql-results%2Bxml")
     assert headers["content-type"] == "application/sparql-results+xml"
     # "turtle" means nothing for a SELECT: the Accept header decides.
@@ -439,20 +440,26 @@ def test_a_worker_killed_from_outside_is_replaced(server):
     # Every query is answered: an idle dead worker is found at send time and the query goes elsewhere.
     for _ in range(6):
         status, headers, body = call(server, "GET", "/sparql?query=ASK%20%7B%7D", headers={"Accept": "text/csv"})
-        assert (status, body) == (200, b"true\n")
+        assert (status, body) == (200, b"true")  # an ASK in CSV is the bare word, as pyoxigraph writes it
     assert server.pool.respawned == before + 1 and victim not in server.pool.worker_pids
     assert len(server.pool.worker_pids) == 2
 
 
 def test_bad_settings_are_user_errors():
-    from tsm_kg.server.app import ServerError
+    from tsm_kg.errors import ServerError
 
-    with pytest.raises(ServerError, match="time limit must be > 0 s, not 0"):
+    with pytest.raises(ServerError, match=r"the query time limit \(seconds\) must be a number from 0.001 to 86400, not 0"):
         make_server(ox.Store(), port=0, timeout_s=0)
-    with pytest.raises(ServerError, match="max_results must be >= 1, not 0"):
+    with pytest.raises(ServerError, match="max_results must be a whole number >= 1, not 0"):
         make_server(ox.Store(), port=0, max_results=0)
-    with pytest.raises(ServerError, match="workers must be >= 1"):
-        make_server(ox.Store(), port=0, workers=0)
+    for workers in (0, 65, 100000, 2.5):
+        with pytest.raises(ServerError, match=f"workers must be a whole number from 1 to 64, not {workers}"):
+            make_server(ox.Store(), port=0, workers=workers)
+    for port in (-1, 65536, 70000):
+        with pytest.raises(ServerError, match=f"the port must be a whole number from 0 to 65535, not {port}"):
+            make_server(ox.Store(), port=port)
+    with pytest.raises(ServerError, match=r"the worker memory limit \(MB\) must be a number from 16"):
+        make_server(ox.Store(), port=0, memory_mb=0)
     srv = make_server(ox.Store(), port=0, workers=1)
     try:
         with pytest.raises(ServerError, match=f"cannot listen on 127.0.0.1:{srv.server_address[1]}"):

@@ -119,7 +119,7 @@ def test_chromium_shows_rooms_objects_and_a_route(tmp_path: Path) -> None:
 
 def test_served_page_answers_questions(tmp_path: Path) -> None:
     from tsm_kg.api import load
-    from tsm_kg.server.app import make_server
+    from tsm_kg.server import make_server
 
     out = tmp_path / "out"
     out.mkdir()
@@ -146,7 +146,7 @@ def test_no_page_is_404(tmp_path: Path) -> None:
     import urllib.error
 
     from tsm_kg.api import load
-    from tsm_kg.server.app import make_server
+    from tsm_kg.server import make_server
 
     tsmjson.write(house(), tmp_path / "tsm.json")
     server = make_server(load(tmp_path), port=0, workers=1)
