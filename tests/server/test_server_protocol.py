@@ -37,7 +37,8 @@ from pathlib import Path
 import pyoxigraph as ox
 import pytest
 
-from tsm_kg.server import GRAPH_TYPES, SOLUTION_TYPES, make_server, negotiate
+from tsm_kg.server import GRAPH_TYPES, SOLUTION_TYPES, make_server
+from tsm_kg.server.negotiate import negotiate
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "kg" / "two_maps.trig"
 GA = "https://example.org/graph/house_a"
@@ -468,3 +469,14 @@ def test_bad_settings_are_user_errors():
         srv.server_close()
     with pytest.raises(TypeError, match="expected a KnowledgeMap, a TsmStore or a pyoxigraph.Store, not int"):
         make_server(42, port=0)
+
+
+def test_a_querys_own_from_wins_over_the_union_default_graph(server):
+    # Without FROM the default graph is the union of both maps (51 triples); FROM names one of them.
+    count = "SELECT (COUNT(*) AS ?n) {} WHERE {{ ?s ?p ?o }}"
+    assert direct(server, count.format(""), accept="text/csv")[2] == b"n\r\n51\r\n"
+    assert direct(server, count.format(f"FROM <{GB}>"), accept="text/csv")[2] == b"n\r\n23\r\n"
+    assert direct(server, count.format(f"FROM <{GA}> FROM <{GB}>"), accept="text/csv")[2] == b"n\r\n51\r\n"
+    # "from" inside an IRI is no dataset clause.
+    assert direct(server, "SELECT (COUNT(*) AS ?n) WHERE { ?s ?p ?o FILTER(?s != <http://ex/from>) }",
+                  accept="text/csv")[2] == b"n\r\n51\r\n"

@@ -13,7 +13,7 @@ serve``). Four modules:
 """
 
 from tsm_kg.server.http import MAX_BODY_BYTES, MAX_WORKERS, SparqlServer, make_server, serve
-from tsm_kg.server.negotiate import GRAPH_TYPES, SOLUTION_TYPES, negotiate
+from tsm_kg.server.negotiate import GRAPH_TYPES, SOLUTION_TYPES
 
-__all__ = ["SparqlServer", "make_server", "serve", "negotiate", "SOLUTION_TYPES", "GRAPH_TYPES", "MAX_BODY_BYTES",
+__all__ = ["SparqlServer", "make_server", "serve", "SOLUTION_TYPES", "GRAPH_TYPES", "MAX_BODY_BYTES",
            "MAX_WORKERS"]

@@ -94,7 +94,7 @@ ROUTES = ("/", "/sparql", "/sparql/", "/ontology", "/ask", "/index.html")
 _TOKEN = re.compile(rb"[!#$%&'*+\-.^_`|~0-9A-Za-z]+")
 _TARGET = re.compile(rb"[\x21-\x7e]+")
 _VERSION = re.compile(rb"HTTP/(\d)\.(\d)")
-_BAD_VALUE = re.compile(rb"[\x00-\x08\x0a-\x1f\x7f]")
+_CONTROL = re.compile(rb"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]")
 _DIGITS = re.compile(r"[0-9]{1,18}")
 _KNOWN_METHODS = {"GET", "HEAD", "POST", "PUT", "DELETE", "PATCH", "OPTIONS", "CONNECT", "TRACE"}
 
@@ -144,8 +144,13 @@ def parse_head(head: bytes) -> Request:
     ...
     tsm_kg.server.http.HttpError: two Content-Length headers: the request's length is ambiguous
     """
+    if _CONTROL.search(head):
+        raise HttpError(400, "the request head holds a control character", close=True)
     lines = head.split(b"\n")
-    lines = [line[:-1] if line.endswith(b"\r") else line for line in lines]
+    if b"\r" in head:
+        lines = [line[:-1] if line.endswith(b"\r") else line for line in lines]
+        if any(b"\r" in line for line in lines):
+            raise HttpError(400, "a bare CR in the request head", close=True)
     request_line = lines[0]
     if len(request_line) > MAX_LINE_BYTES:
         raise HttpError(414, f"request line of {len(request_line)} bytes is over the limit of {MAX_LINE_BYTES}", close=True)
@@ -164,16 +169,13 @@ def parse_head(head: bytes) -> Request:
     lengths: list[str] = []
     hosts = 0
     for line in lines[1:]:
-        if line[:1] in (b" ", b"\t"):
-            raise HttpError(400, "folded header lines (obs-fold) are not accepted", close=True)
         name, colon, value = line.partition(b":")
         if not colon or not _TOKEN.fullmatch(name):
+            if line[:1] in (b" ", b"\t"):
+                raise HttpError(400, "folded header lines (obs-fold) are not accepted", close=True)
             raise HttpError(400, "malformed header line: expected NAME: VALUE, with no space before the colon", close=True)
-        value = value.strip(b" \t")
-        if _BAD_VALUE.search(value):
-            raise HttpError(400, f"header {name.decode('ascii')} holds a control character", close=True)
-        key = name.decode("ascii").lower()
-        text_value = value.decode("latin-1")
+        key = name.lower().decode("ascii")
+        text_value = value.strip(b" \t").decode("latin-1")
         if key == "content-length":
             lengths.append(text_value)
         elif key == "host":
@@ -272,11 +274,14 @@ class _Connection(asyncio.Protocol):
         self.busy = False
         self.closing = False
         self.lingering = 0
-        self.reading = False  # the read timer runs: a request has begun
+        self.reading = False  # the read deadline runs: a request has begun
         self.eof = False
         self.paused_writing = False
         self.transport: asyncio.Transport | None = None
-        self.timer: asyncio.TimerHandle | None = None
+        # One deadline at a time (idle, read or linger), checked by the server's sweep: a timer
+        # per request would cost more than the rest of the request's handling.
+        self.deadline = 0.0
+        self.on_deadline: Any = None
         self.write_timer: asyncio.TimerHandle | None = None
 
     # -- connection events
@@ -337,23 +342,20 @@ class _Connection(asyncio.Protocol):
     # -- timers
 
     def _arm(self, seconds: float, callback: Any) -> None:
-        self._disarm()
-        self.timer = self.loop.call_later(seconds, callback)
+        self.deadline = self.loop.time() + seconds
+        self.on_deadline = callback
         self.reading = callback == self._on_read_timeout
 
     def _disarm(self) -> None:
-        if self.timer is not None:
-            self.timer.cancel()
-            self.timer = None
+        self.deadline = 0.0
+        self.on_deadline = None
         self.reading = False
 
     def _on_idle(self) -> None:
-        self.timer = None
         if self.transport is not None and not self.busy:
             self.transport.close()
 
     def _on_read_timeout(self) -> None:
-        self.timer = None
         if not self.busy:
             seconds = f"{self.server.read_timeout_s:g}"
             self._answer(None, text(408, f"the request did not arrive whole within {seconds} s"), close=True)
@@ -456,16 +458,52 @@ class _Connection(asyncio.Protocol):
         self.buf.clear()
         transport.write_eof()
         transport.resume_reading()
-        self.timer = self.loop.call_later(LINGER_S, transport.close)
+        self.deadline = self.loop.time() + LINGER_S
+        self.on_deadline = transport.close
+
+
+_BAD_PERCENT = re.compile(r"%(?![0-9A-Fa-f]{2})")
+
+
+def _unquote(value: str) -> str:
+    """``urllib.parse.unquote_plus`` with strict UTF-8, through C codecs where the text allows.
+
+    A query is percent-encoded nearly char by char, and the pure-Python
+    unquote costs more than the query's own parse. For ASCII text whose every
+    ``%`` starts an escape, the escapes become ``\\xHH`` (backslashes first made
+    escapes themselves) and the codecs do the rest.
+    """
+    if "%" not in value:
+        return value.replace("+", " ")
+    if value.isascii() and not _BAD_PERCENT.search(value):
+        escaped = value.replace("\\", "%5C").replace("+", " ").replace("%", "\\x")
+        return escaped.encode("ascii").decode("unicode_escape").encode("latin-1").decode("utf-8")
+    return urllib.parse.unquote_plus(value, errors="strict")
 
 
 def _parse_params(text_: str, where: str) -> dict[str, list[str]]:
+    """``urllib.parse.parse_qs(text_, keep_blank_values=True)``, strict UTF-8, at most MAX_PARAMS fields.
+
+    Examples
+    --------
+    >>> _parse_params("query=ASK%20%7B%7D&format=json&format=&x", "query string")
+    {'query': ['ASK {}'], 'format': ['json', ''], 'x': ['']}
+    """
+    if not text_:
+        return {}
+    parts = text_.split("&")
+    if len(parts) > MAX_PARAMS:
+        raise HttpError(400, f"the {where} has more than {MAX_PARAMS} parameters")
+    params: dict[str, list[str]] = {}
     try:
-        return urllib.parse.parse_qs(text_, keep_blank_values=True, errors="strict", max_num_fields=MAX_PARAMS)
+        for part in parts:
+            if not part:
+                continue
+            name, _, value = part.partition("=")
+            params.setdefault(_unquote(name), []).append(_unquote(value))
     except UnicodeDecodeError as exc:
         raise HttpError(400, f"the {where} is not valid UTF-8: {exc}") from None
-    except ValueError:
-        raise HttpError(400, f"the {where} has more than {MAX_PARAMS} parameters") from None
+    return params
 
 
 def _single(params: Mapping[str, list[str]], name: str) -> str | None:
@@ -598,6 +636,7 @@ class SparqlServer:
         if self.answerer is not None:
             await self.answerer.attach(loop)
         server = await loop.create_server(lambda: _Connection(self), sock=self.socket, backlog=1024)
+        sweep = loop.create_task(self._sweep())
         signals = (signal.SIGINT, signal.SIGTERM) if handle_signals else ()
         for sig in signals:
             # Set here even when the signal came ignored: a shell starts background jobs with
@@ -608,6 +647,7 @@ class SparqlServer:
             await self._stop.wait()
         finally:
             self._stopping = True
+            sweep.cancel()
             for sig in signals:
                 loop.remove_signal_handler(sig)
             server.close()
@@ -619,6 +659,22 @@ class SparqlServer:
                 self.answerer.close()
             self.zygote.detach()
             await asyncio.sleep(0)
+
+    async def _sweep(self) -> None:
+        """Fire the connections' deadlines (idle, read, linger), a few times a second."""
+        loop = asyncio.get_running_loop()
+        period = min(0.25, self.idle_timeout_s / 4, self.read_timeout_s / 4, LINGER_S / 4)
+        while True:
+            await asyncio.sleep(period)
+            now = loop.time()
+            for conn in [c for c in self._connections if 0.0 < c.deadline <= now]:
+                callback, conn.deadline = conn.on_deadline, 0.0
+                conn.reading = False
+                if callback is not None:
+                    try:
+                        callback()
+                    except Exception:  # noqa: BLE001 - one connection's failure must not stop the sweep
+                        log.exception("closing a connection past its deadline failed")
 
     def _on_signal(self, sig: int) -> None:
         self.stopped_by = sig

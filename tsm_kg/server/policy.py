@@ -39,7 +39,7 @@ import re
 
 from tsm_kg.kg import sparqltok
 
-__all__ = ["READ_ONLY_MESSAGE", "refusal", "is_update", "outer_limit"]
+__all__ = ["READ_ONLY_MESSAGE", "refusal", "is_update", "has_dataset_clause", "outer_limit"]
 
 READ_ONLY_MESSAGE = "this endpoint is read-only: SPARQL Update is refused"
 SERVICE_MESSAGE = ("SERVICE is refused: this endpoint never opens connections to other servers "
@@ -84,6 +84,12 @@ def _has_service(text: str) -> bool:
         ):
             return True
     return False
+
+
+def has_dataset_clause(text: str) -> bool:
+    """Whether the query names its own dataset (``FROM`` or ``FROM NAMED``), which then wins over the server's."""
+    return "from" in text.lower() and any(
+        kind == "word" and value.upper() == "FROM" for kind, value, _, _ in sparqltok.tokens(text))
 
 
 def refusal(text: str) -> tuple[int, str] | None:

@@ -84,7 +84,9 @@ def not_acceptable(offered: Sequence[str]) -> Response:
 
 def _dataset(q: Query) -> dict[str, Any]:
     if q.default_graphs is None and q.named_graphs is None:
-        return {"use_default_graph_as_union": q.union_default_graph}
+        # A query's own FROM or FROM NAMED defines its dataset (SPARQL 1.1, 13.2); the union
+        # default graph stands in only for a query that names none.
+        return {"use_default_graph_as_union": q.union_default_graph and not policy.has_dataset_clause(q.text)}
     # SPARQL 1.1 Protocol 2.1.4: when either parameter is given, the two together define the dataset.
     return {
         "default_graph": [ox.NamedNode(g) for g in q.default_graphs or ()],

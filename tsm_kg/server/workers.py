@@ -57,6 +57,7 @@ from typing import Any
 import pyoxigraph as ox
 
 from tsm_kg.errors import ServerError, TsmError
+from tsm_kg.server.negotiate import GRAPH_TYPES, SOLUTION_TYPES
 from tsm_kg.server.results import Query, Response, execute, text
 
 __all__ = ["Zygote", "WorkerPool", "encode_query", "vm_size_mb"]
@@ -64,7 +65,6 @@ __all__ = ["Zygote", "WorkerPool", "encode_query", "vm_size_mb"]
 log = logging.getLogger("tsm_kg.server")
 
 _LEN = struct.Struct("!I")
-_HEAD = struct.Struct("!H")
 _PID = struct.Struct("!q")
 QUERY, ANSWER = b"q", b"a"
 _PR_SET_PDEATHSIG = 1
@@ -80,27 +80,92 @@ def _frame(payload: bytes) -> bytes:
     return _LEN.pack(len(payload)) + payload
 
 
+# Frames are packed by hand, not pickled or JSON-encoded: at hundreds of queries a second the
+# codec is a visible share of the work, and a worker's answer is never unpickled by the server.
+_MEDIA: tuple[str | None, ...] = (None, *SOLUTION_TYPES, *GRAPH_TYPES)
+_MEDIA_INDEX = {m: i for i, m in enumerate(_MEDIA)}
+_QUERY_HEAD = struct.Struct("!BBBI")  # solutions type, graph type, flags, max_results
+_ANSWER_HEAD = struct.Struct("!HBIH")  # status, flags, max_results, length of the content type
+_UNION, _DATASET = 1, 2
+_CAPPED, _TRUNCATED, _EXTRA = 1, 2, 4
+
+
 def encode_query(q: Query) -> bytes:
-    """A :class:`~tsm_kg.server.results.Query` as a frame for a query worker."""
-    return _frame(json.dumps(list(q), ensure_ascii=False, separators=(",", ":")).encode("utf-8"))
+    """A :class:`~tsm_kg.server.results.Query` as a frame for a query worker.
+
+    Examples
+    --------
+    >>> q = Query("ASK {}", "text/csv", None, ("http://ex/g",), None, True, 5)
+    >>> _decode_query(encode_query(q)[4:]) == q
+    True
+    """
+    dataset = q.default_graphs is not None or q.named_graphs is not None
+    parts = [_QUERY_HEAD.pack(_MEDIA_INDEX[q.solutions], _MEDIA_INDEX[q.graph],
+                              (_UNION if q.union_default_graph else 0) | (_DATASET if dataset else 0), q.max_results)]
+    if dataset:
+        graphs = json.dumps([q.default_graphs, q.named_graphs], ensure_ascii=False).encode("utf-8")
+        parts += [_LEN.pack(len(graphs)), graphs]
+    parts.append(q.text.encode("utf-8"))
+    return _frame(b"".join(parts))
 
 
 def _decode_query(payload: bytes) -> Query:
-    f = json.loads(payload)
-    return Query(f[0], f[1], f[2], None if f[3] is None else tuple(f[3]), None if f[4] is None else tuple(f[4]),
-                 bool(f[5]), int(f[6]))
+    solutions, graph, flags, cap = _QUERY_HEAD.unpack_from(payload)
+    at = _QUERY_HEAD.size
+    default = named = None
+    if flags & _DATASET:
+        (n,) = _LEN.unpack_from(payload, at)
+        default, named = json.loads(payload[at + 4 : at + 4 + n])
+        default = None if default is None else tuple(default)
+        named = None if named is None else tuple(named)
+        at += 4 + n
+    return Query(payload[at:].decode("utf-8"), _MEDIA[solutions], _MEDIA[graph], default, named,
+                 bool(flags & _UNION), cap)
 
 
 def _encode_response(r: Response, **extra: Any) -> bytes:
-    head = json.dumps([r.status, r.content_type, [list(h) for h in r.headers], extra],
-                      ensure_ascii=False, separators=(",", ":")).encode("utf-8")
-    return _frame(_HEAD.pack(len(head)) + head + r.body)
+    """An answer as a frame; the cap headers of :mod:`~tsm_kg.server.results` pack into flags.
+
+    Examples
+    --------
+    >>> r = Response(200, "text/csv", b"x\\r\\n", (("TSM-Max-Results", "9"), ("TSM-Results-Truncated", "true")))
+    >>> _decode_response(_encode_response(r)[4:]) == (r, {})
+    True
+    """
+    flags, cap, others = 0, 0, []
+    for name, value in r.headers:
+        if name == "TSM-Max-Results" and value.isdigit() and not flags & _CAPPED:
+            flags, cap = flags | _CAPPED, int(value)
+        elif name == "TSM-Results-Truncated" and value == "true":
+            flags |= _TRUNCATED
+        else:
+            others.append([name, value])
+    ctype = r.content_type.encode("utf-8")
+    parts = [_ANSWER_HEAD.pack(r.status, flags | (_EXTRA if others or extra else 0), cap, len(ctype)), ctype]
+    if others or extra:
+        blob = json.dumps([others, extra], ensure_ascii=False).encode("utf-8")
+        parts += [_LEN.pack(len(blob)), blob]
+    parts.append(r.body)
+    return _frame(b"".join(parts))
 
 
 def _decode_response(payload: bytes) -> tuple[Response, dict[str, Any]]:
-    (n,) = _HEAD.unpack_from(payload)
-    status, ctype, headers, extra = json.loads(payload[2 : 2 + n])
-    return Response(int(status), str(ctype), bytes(payload[2 + n :]), tuple((str(a), str(b)) for a, b in headers)), extra
+    status, flags, cap, n = _ANSWER_HEAD.unpack_from(payload)
+    at = _ANSWER_HEAD.size
+    ctype = payload[at : at + n].decode("utf-8")
+    at += n
+    headers: list[tuple[str, str]] = []
+    if flags & _CAPPED:
+        headers.append(("TSM-Max-Results", str(cap)))
+    if flags & _TRUNCATED:
+        headers.append(("TSM-Results-Truncated", "true"))
+    extra: dict[str, Any] = {}
+    if flags & _EXTRA:
+        (m,) = _LEN.unpack_from(payload, at)
+        others, extra = json.loads(payload[at + 4 : at + 4 + m])
+        headers += [(str(a), str(b)) for a, b in others]
+        at += 4 + m
+    return Response(status, ctype, payload[at:], tuple(headers)), extra
 
 
 def _recv_exactly(sock: socket.socket, n: int) -> bytes | None:
