@@ -451,7 +451,7 @@ def test_bad_settings_are_user_errors():
 
     with pytest.raises(ServerError, match=r"the query time limit \(seconds\) must be a number from 0.001 to 86400, not 0"):
         make_server(ox.Store(), port=0, timeout_s=0)
-    with pytest.raises(ServerError, match="max_results must be a whole number >= 1, not 0"):
+    with pytest.raises(ServerError, match="max_results must be a whole number from 1 to 2147483647, not 0"):
         make_server(ox.Store(), port=0, max_results=0)
     for workers in (0, 65, 100000, 2.5):
         with pytest.raises(ServerError, match=f"workers must be a whole number from 1 to 64, not {workers}"):

@@ -53,7 +53,10 @@ def _number(option: str, value: str | None, low: float, high: float | None, whol
     """An option's value as a number in range; a :class:`ServerError` naming the option otherwise."""
     if value is None:
         return None
-    span = f"from {low:g} to {high:g}" if high is not None else f"at least {low:g}"
+    def show(x: float) -> str:
+        return str(int(x)) if float(x).is_integer() else f"{x:g}"
+
+    span = f"from {show(low)} to {show(high)}" if high is not None else f"at least {show(low)}"
     kind = "a whole number" if whole else "a number"
     try:
         number = int(value) if whole else float(value)
@@ -68,12 +71,12 @@ def _serve(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from tsm_kg.io.tsmfile import read_tsm
-    from tsm_kg.server import MAX_WORKERS, serve
+    from tsm_kg.server import MAX_RESULTS, MAX_WORKERS, serve
 
     settings = {
         "port": _number("--port", args.port, 0, 65535, True),
         "timeout_s": _number("--timeout", args.timeout, 0.001, 86400, False),
-        "max_results": _number("--max-results", args.max_results, 1, None, True),
+        "max_results": _number("--max-results", args.max_results, 1, MAX_RESULTS, True),
         "workers": _number("--workers", args.workers, 1, MAX_WORKERS, True),
         "memory_mb": _number("--memory", args.memory, 16, 1 << 22, False),
         "max_connections": _number("--max-connections", args.max_connections, 1, 1 << 20, True),

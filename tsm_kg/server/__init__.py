@@ -12,8 +12,8 @@ serve``). Four modules:
 * :mod:`~tsm_kg.server.http`: connections, requests, routes and the server object.
 """
 
-from tsm_kg.server.http import MAX_BODY_BYTES, MAX_WORKERS, SparqlServer, make_server, serve
+from tsm_kg.server.http import MAX_BODY_BYTES, MAX_RESULTS, MAX_WORKERS, SparqlServer, make_server, serve
 from tsm_kg.server.negotiate import GRAPH_TYPES, SOLUTION_TYPES
 
 __all__ = ["SparqlServer", "make_server", "serve", "SOLUTION_TYPES", "GRAPH_TYPES", "MAX_BODY_BYTES",
-           "MAX_WORKERS"]
+           "MAX_WORKERS", "MAX_RESULTS"]

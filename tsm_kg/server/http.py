@@ -76,7 +76,7 @@ from tsm_kg.server.negotiate import GRAPH_TYPES, SOLUTION_TYPES, choose, content
 from tsm_kg.server.results import Query, Response, not_acceptable, text
 from tsm_kg.server.workers import ANSWER, QUERY, WorkerPool, Zygote, _frame, encode_query
 
-__all__ = ["SparqlServer", "make_server", "serve", "MAX_BODY_BYTES", "MAX_WORKERS"]
+__all__ = ["SparqlServer", "make_server", "serve", "MAX_BODY_BYTES", "MAX_WORKERS", "MAX_RESULTS"]
 
 log = logging.getLogger("tsm_kg.server")
 
@@ -85,6 +85,7 @@ MAX_HEAD_BYTES = 64 * 1024
 MAX_LINE_BYTES = 8 * 1024
 MAX_HEADERS = 100
 MAX_WORKERS = 64
+MAX_RESULTS = (1 << 31) - 1
 MAX_PARAMS = 1000
 # A connection closed on an error is drained this long, or this many bytes, before it closes.
 LINGER_S = 2.0
@@ -913,7 +914,10 @@ def _check_number(name: str, value: Any, low: float, high: float | None = None, 
     if ok:
         ok = value >= low if high is None else low <= value <= high
     if not ok:
-        span = f">= {low:g}" if high is None else f"from {low:g} to {high:g}"
+        def show(x: float) -> str:
+            return str(int(x)) if float(x).is_integer() else f"{x:g}"
+
+        span = f">= {show(low)}" if high is None else f"from {show(low)} to {show(high)}"
         kind = "a whole number" if whole else "a number"
         raise ServerError(f"{name} must be {kind} {span}, not {value!r}")
 
@@ -977,7 +981,7 @@ def make_server(
     SparqlServer
     """
     _check_number("the query time limit (seconds)", timeout_s, 0.001, 86400.0)
-    _check_number("max_results", max_results, 1, None, whole=True)
+    _check_number("max_results", max_results, 1, MAX_RESULTS, whole=True)
     if workers is not None:
         _check_number("workers", workers, 1, MAX_WORKERS, whole=True)
     if memory_mb is not None:

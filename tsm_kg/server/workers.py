@@ -647,7 +647,9 @@ class WorkerPool:
         child.loop = self._loop
         transport, _ = await self._loop.create_unix_connection(lambda: _ChildProtocol(self, child), sock=child.sock)
         child.transport = transport
-        if not child.dead and child.ready:
+        # An answerer still warming up takes questions already (they wait for the model only if
+        # they need it); it is just not killed at the time limit until it says it is ready.
+        if not child.dead:
             self._idle.append(child)
             self._pump()
 
@@ -687,9 +689,6 @@ class WorkerPool:
             return
         if extra.get("ready"):
             child.ready = True
-            if child.job is None and child.stale == 0 and child not in self._idle:
-                self._idle.append(child)
-            self._pump()
             return
         if child.stale:
             child.stale -= 1
@@ -697,7 +696,7 @@ class WorkerPool:
             job, child.job = child.job, None
             if job is not None:
                 self._finish(job, response)
-        if child.stale == 0 and child.job is None and child.ready and not child.dead:
+        if child.stale == 0 and child.job is None and not child.dead:
             self._idle.append(child)
             self._pump()
 
