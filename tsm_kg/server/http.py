@@ -449,8 +449,8 @@ class _Connection(asyncio.Protocol):
         transport = self.transport
         if transport is None:
             return
-        if not drain or not transport.can_write_eof():
-            transport.close()
+        if not drain or self.eof or not transport.can_write_eof():
+            transport.close()  # nothing more can come (or nothing was left unread): no reset to fear
             return
         # Closing with unread bytes makes the kernel send a reset, which can destroy the
         # answer before the client reads it. So send the answer and an end of file, then
