@@ -10,7 +10,6 @@ import time
 from pathlib import Path
 
 import pyoxigraph as ox
-import pytest
 
 from tsm_kg.server import make_server
 

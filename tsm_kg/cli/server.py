@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from tsm_kg.errors import ServerError
@@ -94,7 +95,12 @@ def _serve(args: argparse.Namespace) -> int:
         pass
     if not args.quiet:
         print("stopped", file=sys.stderr)
-    return 0
+    # Everything is closed and every worker is gone by now; what is left is the interpreter
+    # freeing the map object by object, which on a loaded machine took up to a second and
+    # more. The command ends only on a signal, so nothing waits for a return value.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def _push(args: argparse.Namespace) -> int:
