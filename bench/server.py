@@ -75,6 +75,20 @@ def _requests(host: str, port: int, path: str, queries: list[tuple[str, str]]) -
              f"Accept: {accept}\r\n\r\n").encode() for q, accept in queries]
 
 
+def _chunks_complete(buf: bytes, at: int) -> bool:
+    """Whether a chunked body starting at ``at`` has arrived up to its last, empty chunk."""
+    while True:
+        line_end = buf.find(b"\r\n", at)
+        if line_end < 0:
+            return False
+        size = int(buf[at:line_end].split(b";")[0], 16)
+        at = line_end + 2 + size + 2
+        if at > len(buf):
+            return False
+        if size == 0:
+            return True
+
+
 def drive(host: str, port: int, requests: list[bytes], connections: int, seconds: float) -> dict:
     """Keep ``connections`` keep-alive connections busy for ``seconds``; latencies in ms and errors."""
     sel = selectors.DefaultSelector()
@@ -116,18 +130,23 @@ def drive(host: str, port: int, requests: list[bytes], connections: int, seconds
                 continue
             if "need" not in st or st.get("head_end") != head_end:
                 head = buf[:head_end].decode("latin-1").lower()
-                length = 0
+                length, chunked = 0, False
                 for line in head.split("\r\n")[1:]:
                     if line.startswith("content-length:"):
                         length = int(line.split(":", 1)[1])
-                st["need"] = head_end + 4 + length
+                    elif line.startswith("transfer-encoding:") and "chunked" in line:
+                        chunked = True
+                st["need"] = -1 if chunked else head_end + 4 + length
                 st["head_end"] = head_end
                 st["status"] = buf[9:12]
-            if len(buf) < st["need"]:
+            if st["need"] < 0:  # chunked (Oxigraph streams rows): complete at the zero-size chunk
+                if not _chunks_complete(buf, head_end + 4):
+                    continue
+            elif len(buf) < st["need"]:
                 continue
             latencies.append((time.perf_counter() - st["t0"]) * 1000)
             if st["status"] != b"200":
-                errors.append(buf[:120].decode("latin-1"))
+                errors.append(buf[:300].decode("latin-1").replace("\r\n", " | "))
             st.pop("need")
             st.pop("head_end")
             if time.perf_counter() < end:
@@ -228,6 +247,70 @@ def tree_cpu(pid: int) -> float:
     return total + sum(tree_cpu(int(c)) for c in children)
 
 
+PROXY = r"""
+import asyncio, sys, urllib.parse
+from tsm_kg.server import policy
+
+UP = ("127.0.0.1", int(sys.argv[1]))
+
+
+async def read_message(reader):
+    head = await reader.readuntil(b"\r\n\r\n")
+    length, chunked = 0, False
+    for line in head.split(b"\r\n")[1:]:
+        if line[:15].lower() == b"content-length:":
+            length = int(line[15:])
+        elif line[:18].lower() == b"transfer-encoding:" and b"chunked" in line.lower():
+            chunked = True
+    if not chunked:
+        return head, await reader.readexactly(length) if length else b""
+    parts = []  # relayed as they came, chunk framing and all
+    while True:
+        size_line = await reader.readuntil(b"\r\n")
+        size = int(size_line.split(b";")[0], 16)
+        parts.append(size_line + await reader.readexactly(size + 2))
+        if size == 0:
+            return head, b"".join(parts)
+
+
+async def client(reader, writer):
+    up_reader, up_writer = await asyncio.open_connection(*UP)
+    try:
+        while True:
+            head, body = await read_message(reader)
+            target = head.split(b" ", 2)[1].decode("latin-1")
+            query = urllib.parse.parse_qs(urllib.parse.urlsplit(target).query).get("query", [""])[0]
+            refused = policy.refusal(query)
+            if refused is not None:
+                text = refused[1].encode()
+                writer.write(b"HTTP/1.1 %d Refused\r\nContent-Length: %d\r\n\r\n" % (refused[0], len(text)) + text)
+                continue
+            up_writer.write(head.replace(b"/sparql", b"/query", 1) + body)
+            answer_head, answer_body = await read_message(up_reader)
+            writer.write(answer_head + answer_body)
+    except (asyncio.IncompleteReadError, ConnectionError):
+        pass
+    finally:
+        writer.close()
+        up_writer.close()
+
+
+async def main():
+    server = await asyncio.start_server(client, "127.0.0.1", int(sys.argv[2]))
+    await server.serve_forever()
+
+asyncio.run(main())
+"""
+
+
+def start_proxy(upstream_port: int) -> tuple[subprocess.Popen, int]:
+    """The least a safe Oxigraph needs: a proxy that refuses SERVICE, in front of ``oxigraph serve-read-only``."""
+    port = _free_port()
+    proc = subprocess.Popen([sys.executable, "-c", PROXY, str(upstream_port), str(port)], cwd=str(Path(__file__).parents[1]))
+    _wait(port, proc)
+    return proc, port
+
+
 def _stop(proc: subprocess.Popen) -> None:
     proc.terminate()
     try:
@@ -263,6 +346,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--connections", type=int, nargs="+", default=[8])
     ap.add_argument("--workloads", nargs="+", default=["lookup", "room", "ask", "construct"])
     ap.add_argument("--workers", type=int, default=None, help="tsm-kg serve --workers (default: its own)")
+    ap.add_argument("--proxy", action="store_true",
+                    help="also measure Oxigraph behind a minimal SERVICE-refusing asyncio proxy (what exposing it safely needs)")
     ap.add_argument("--client", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.client:
@@ -286,35 +371,42 @@ def main(argv: list[str] | None = None) -> int:
         tsmjson.write(tsm, tmp / "tsm.json")
         ours, our_port = start_ours(tmp / "tsm.json", args.workers)
         theirs, their_port = start_oxigraph(store, tmp)
+        proxy, proxy_port = start_proxy(their_port) if args.proxy else (None, None)
         try:
             print(f"{'workload':10s} {'conns':>5s} {'server':9s} {'q/s':>8s} {'p50 ms':>8s} {'p99 ms':>8s} "
                   f"{'errors':>6s} {'cpu us/q':>9s} {'main us/q':>9s} {'ours/oxigraph':>14s}")
             for name in args.workloads:
                 for conns in args.connections:
-                    rounds: dict[str, list[dict]] = {"tsm-kg": [], "oxigraph": []}
                     servers = {"tsm-kg": (ours.pid, our_port, "/sparql"), "oxigraph": (theirs.pid, their_port, "/query")}
+                    if proxy is not None:
+                        servers["ox+proxy"] = (proxy.pid, proxy_port, "/sparql")
+                    rounds: dict[str, list[dict]] = {label: [] for label in servers}
                     for label, (pid, port, path) in servers.items():  # warm-up, not counted
                         run_client("127.0.0.1", port, path, mixes[name], conns, min(1.0, args.seconds))
                     for _ in range(args.rounds):
                         for label, (pid, port, path) in servers.items():
-                            cpu0, front0 = tree_cpu(pid), own_cpu(pid)
+                            extra = theirs.pid if label == "ox+proxy" else None  # the proxy's work and Oxigraph's
+                            cpu0, front0 = tree_cpu(pid) + (tree_cpu(extra) if extra else 0), own_cpu(pid)
                             result = run_client("127.0.0.1", port, path, mixes[name], conns, args.seconds)
-                            result["server_cpu_s"] = tree_cpu(pid) - cpu0
+                            result["server_cpu_s"] = tree_cpu(pid) + (tree_cpu(extra) if extra else 0) - cpu0
                             result["front_cpu_s"] = own_cpu(pid) - front0
                             rounds[label].append(result)
-                    a, b = _summary(rounds["tsm-kg"]), _summary(rounds["oxigraph"])
-                    ratio = a["qps"] / b["qps"] if b["qps"] else float("nan")
-                    for label, s in (("tsm-kg", a), ("oxigraph", b)):
+                    summaries = {label: _summary(r) for label, r in rounds.items()}
+                    base = summaries["oxigraph"]["qps"]
+                    for label, s in summaries.items():
+                        ratio = s["qps"] / base if base else float("nan")
                         print(f"{name:10s} {conns:5d} {label:9s} {s['qps']:8.0f} {s['p50_ms']:8.2f} {s['p99_ms']:8.2f} "
                               f"{s['errors']:6d} {s['server_cpu_us']:9.0f} {s['front_cpu_us']:9.0f} "
-                              f"{ratio if label == 'tsm-kg' else float('nan'):14.2f}")
+                              f"{ratio if label != 'oxigraph' else float('nan'):14.2f}")
                         for sample in s["error_samples"]:
                             print("   error:", sample)
-                    figures["runs"].append({"workload": name, "connections": conns, "ours": a, "oxigraph": b,
-                                            "ratio": ratio})
+                    figures["runs"].append({"workload": name, "connections": conns, **summaries,
+                                            "ratio": summaries["tsm-kg"]["qps"] / base if base else float("nan")})
         finally:
             _stop(ours)
             _stop(theirs)
+            if proxy is not None:
+                _stop(proxy)
     figures["machine"]["load_after"] = os.getloadavg()[0]
     print("JSON " + json.dumps(figures, default=float))
     return 0
