@@ -101,7 +101,10 @@ def drive(host: str, port: int, requests: list[bytes], connections: int, seconds
         st = state[sock]
         st["buf"] = b""
         st["t0"] = time.perf_counter()
-        sock.sendall(requests[nxt[0] % len(requests)])
+        try:
+            sock.sendall(requests[nxt[0] % len(requests)])
+        except OSError as exc:
+            errors.append(f"send failed: {exc}")
         nxt[0] += 1
 
     for _ in range(connections):
@@ -116,7 +119,11 @@ def drive(host: str, port: int, requests: list[bytes], connections: int, seconds
         for key, _ in sel.select(1.0):
             sock = key.fileobj
             st = state[sock]
-            data = sock.recv(1 << 20)
+            try:
+                data = sock.recv(1 << 20)
+            except OSError as exc:
+                errors.append(f"connection failed: {exc}")
+                data = b""
             if not data:
                 errors.append("connection closed")
                 sel.unregister(sock)
@@ -172,7 +179,9 @@ def run_client(host: str, port: int, path: str, queries: list[tuple[str, str]], 
     payload = {"host": host, "port": port, "connections": connections, "seconds": seconds,
                "requests": [r.decode("latin-1") for r in _requests(host, port, path, queries)]}
     done = subprocess.run([sys.executable, __file__, "--client"], input=json.dumps(payload), capture_output=True,
-                          text=True, check=True)
+                          text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"the client failed: {done.stderr[-2000:]}")
     return json.loads(done.stdout)
 
 
