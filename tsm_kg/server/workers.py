@@ -41,6 +41,7 @@ from __future__ import annotations
 import asyncio
 import collections
 import ctypes
+import faulthandler
 import json
 import logging
 import os
@@ -290,9 +291,13 @@ def _serve_questions(conn: socket.socket, knowledge_map: Any, preload: bool) -> 
             conn.sendall(frame)
 
     def warm_up() -> None:
-        if preload:
-            _preload_model()
-        send(_encode_response(Response(200, "", b""), ready=True))
+        try:
+            if preload:
+                _preload_model()
+        except Exception as exc:  # noqa: BLE001 - questions are still answered, without the model
+            print(f"the sentence model was not preloaded: {type(exc).__name__}: {exc}", file=sys.stderr)
+        finally:
+            send(_encode_response(Response(200, "", b""), ready=True))
 
     threading.Thread(target=warm_up, daemon=True).start()
     while True:
@@ -335,8 +340,12 @@ def _zygote_loop(ctrl: socket.socket, store: ox.Store, knowledge_map: Any, prefi
                 os.close(err_read)
                 os.dup2(err_write, 2)
                 os.close(err_write)
-                # Rust prints a backtrace on an abort when asked to; one line is enough here.
+                # Rust prints a backtrace on an abort when asked to, and a faulthandler inherited
+                # from the parent (pytest's, PYTHONFAULTHANDLER) would dump every thread to the
+                # server's own stderr: a worker over its memory limit is expected to abort, and
+                # the one line on its own stderr is enough.
                 os.environ["RUST_BACKTRACE"] = "0"
+                faulthandler.disable()
                 signal.signal(signal.SIGCHLD, signal.SIG_DFL)
                 if kind == QUERY:
                     _limit_memory(memory_mb)
@@ -773,7 +782,12 @@ class WorkerPool:
             return
         child.ready = self.kind == QUERY
         self._all[child.pid] = child
-        await self._connect(child)
+        try:
+            await self._connect(child)
+        except OSError as exc:  # out of descriptors, say: one worker fewer, and the log says so
+            log.error("a fresh worker could not be connected (%s); %d remain", exc, len(self._all) - 1)
+            self._all.pop(child.pid, None)
+            child.kill()
 
     def close(self) -> None:
         """Kill every worker; pending requests get 503."""
