@@ -390,7 +390,10 @@ def main(argv: list[str] | None = None) -> int:
                     if proxy is not None:
                         servers["ox+proxy"] = (proxy.pid, proxy_port, "/sparql")
                     rounds: dict[str, list[dict]] = {label: [] for label in servers}
+                    procs = {"tsm-kg": ours, "oxigraph": theirs, "ox+proxy": proxy}
                     for label, (pid, port, path) in servers.items():  # warm-up, not counted
+                        if procs[label].poll() is not None:
+                            raise RuntimeError(f"{label} exited with status {procs[label].returncode}")
                         run_client("127.0.0.1", port, path, mixes[name], conns, min(1.0, args.seconds))
                     for _ in range(args.rounds):
                         for label, (pid, port, path) in servers.items():

@@ -165,3 +165,32 @@ def test_a_question_past_the_limit_while_the_model_loads_keeps_the_answerer(monk
         status, body = ask(server, "one")
         assert status == 503 and "no question answerer became free within the time limit of 0.5 s" in body
         assert server.answerer.worker_pids == pid
+
+
+def test_a_fork_that_fails_for_want_of_resources_is_retried(caplog):
+    # The zygote is given no free descriptor, so its next fork fails (EMFILE); the server keeps
+    # asking every second and is whole again once the zygote may open descriptors again.
+    import pyoxigraph as ox
+    import resource
+    import signal
+
+    caplog.set_level("ERROR", logger="tsm_kg.server")
+    with make_server(ox.Store(), port=0, workers=1, timeout_s=1.0) as server:
+        url = server.start() + "/sparql?query=ASK%7B%7D&format=csv"
+        limits = resource.prlimit(server.zygote.pid, resource.RLIMIT_NOFILE)
+        resource.prlimit(server.zygote.pid, resource.RLIMIT_NOFILE, (4, limits[1]))
+        os.kill(server.pool.worker_pids[0], signal.SIGKILL)
+        time.sleep(1.5)
+        assert server.pool.worker_pids == ()
+        with pytest.raises(urllib.error.HTTPError) as caught:
+            urllib.request.urlopen(url, timeout=30)
+        assert caught.value.code == 503 and b"no query worker became free" in caught.value.read()
+        resource.prlimit(server.zygote.pid, resource.RLIMIT_NOFILE, limits)
+        deadline = time.monotonic() + 10
+        while not server.pool.worker_pids and time.monotonic() < deadline:
+            time.sleep(0.1)
+        with urllib.request.urlopen(url, timeout=30) as response:
+            assert response.read() == b"true"
+    messages = [r.getMessage() for r in caplog.records]
+    assert "cannot start a worker process now (Too many open files); trying again in a second" in messages
+    assert not [r for r in caplog.records if r.exc_info]

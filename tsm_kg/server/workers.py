@@ -329,9 +329,23 @@ def _zygote_loop(ctrl: socket.socket, store: ox.Store, knowledge_map: Any, prefi
             return
         if kind not in (QUERY, ANSWER):
             return
-        ours, theirs = socket.socketpair()
-        err_read, err_write = os.pipe()
-        pid = os.fork()
+        opened: list[Any] = []
+        try:
+            ours, theirs = socket.socketpair()
+            opened += [ours, theirs]
+            err_read, err_write = os.pipe()
+            opened += [err_read, err_write]
+            pid = os.fork()
+        except OSError as exc:
+            # Out of processes or descriptors for now (EAGAIN, EMFILE): say so, and stay ready
+            # for the next request rather than leave the server without a way to get workers.
+            for item in opened:
+                item.close() if isinstance(item, socket.socket) else os.close(item)
+            try:
+                ctrl.send(_PID.pack(-(exc.errno or 1)))
+            except OSError:
+                return
+            continue
         if pid == 0:
             try:
                 _die_with_parent(me)
@@ -418,8 +432,12 @@ class Zygote:
         self._pending: collections.deque[asyncio.Future] = collections.deque()
         self._closed = False
 
-    def _read_reply(self) -> _Child:
+    def _read_reply(self) -> _Child | OSError:
+        """The worker the zygote forked, or the OSError its fork failed with."""
         msg, fds, _flags, _addr = socket.recv_fds(self._ctrl, _PID.size, 3)
+        if len(msg) == _PID.size and not fds and _PID.unpack(msg)[0] < 0:
+            errno = -_PID.unpack(msg)[0]
+            return OSError(errno, os.strerror(errno))
         if len(msg) != _PID.size or len(fds) < 2:
             for fd in fds:
                 os.close(fd)
@@ -433,9 +451,12 @@ class Zygote:
                 raise ServerError("the worker zygote is closed")
             try:
                 self._ctrl.sendall(kind)
-                return self._read_reply()
+                child = self._read_reply()
             except OSError as exc:
                 raise ServerError(f"the worker zygote process is gone ({exc}); restart the server") from None
+            if isinstance(child, OSError):
+                raise ServerError(f"cannot start a worker process: {child.strerror}") from None
+            return child
 
     def attach(self, loop: asyncio.AbstractEventLoop) -> None:
         """Take later spawn requests from ``loop`` without blocking it."""
@@ -455,7 +476,7 @@ class Zygote:
                 self._ctrl.setblocking(True)
 
     def spawn_async(self, kind: bytes) -> asyncio.Future:
-        """Ask for a worker of ``kind``; the future gets it once the zygote has forked it."""
+        """Ask for a worker of ``kind``; the future gets it once forked, or the OSError the fork failed with."""
         assert self._loop is not None
         fut = self._loop.create_future()
         try:
@@ -481,9 +502,10 @@ class Zygote:
             return
         fut = self._pending.popleft() if self._pending else None
         if fut is None or fut.done():
-            child.kill()
+            if not isinstance(child, OSError):
+                child.kill()
         else:
-            fut.set_result(child)
+            fut.set_result(child)  # a worker, or the OSError its fork failed with
 
     def close(self) -> None:
         """End the zygote (its workers die with it; the pools kill theirs first)."""
@@ -771,12 +793,19 @@ class WorkerPool:
         self._loop.create_task(self._respawn())
 
     async def _respawn(self) -> None:
-        try:
-            child = await self._zygote.spawn_async(self.kind)
-        except ServerError as exc:
-            if not self._closed:
-                log.error("%s", exc)
-            return
+        while True:
+            try:
+                child = await self._zygote.spawn_async(self.kind)
+            except ServerError as exc:  # the zygote itself is gone: nothing to retry
+                if not self._closed:
+                    log.error("%s", exc)
+                return
+            if not isinstance(child, OSError):
+                break
+            if self._closed:
+                return
+            log.error("cannot start a worker process now (%s); trying again in a second", child.strerror)
+            await asyncio.sleep(1.0)
         if self._closed:
             child.kill()
             return
