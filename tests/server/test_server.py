@@ -1,7 +1,7 @@
 """The SPARQL endpoint driven by real clients, answers compared with Oxigraph's own server.
 
 Every client (SPARQLWrapper, rdflib's SPARQLStore, Debian's ``roqet``) asks
-the same question of ``tsm_kg.server.app`` and of ``oxigraph
+the same question of ``tsm_kg.server`` and of ``oxigraph
 serve-read-only`` started on the same data, and the parsed answers must be
 equal. The data is ``tests/data/kg/two_maps.trig``: two small maps in two
 named graphs, with literals that exercise CSV quoting, language tags,
@@ -29,7 +29,7 @@ from pathlib import Path
 import pyoxigraph as ox
 import pytest
 
-from tsm_kg.server.app import make_server
+from tsm_kg.server import make_server
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "kg" / "two_maps.trig"
 OXIGRAPH = Path(os.environ.get("VIRTUAL_ENV", Path(__file__).resolve().parents[2] / ".venv")) / "bin" / "oxigraph"
@@ -505,8 +505,9 @@ def alive(pid: int) -> bool:
         return False
 
 
-@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
-def test_cli_serve_prints_the_url_answers_and_stops_on_a_signal(tmp_path, signame):
+@pytest.mark.parametrize(("signame", "inherited"), [("SIGINT", "default"), ("SIGTERM", "default"),
+                                                   ("SIGINT", "ignored")])
+def test_cli_serve_prints_the_url_answers_and_stops_on_a_signal(tmp_path, signame, inherited):
     import signal
     import sys
 
@@ -514,8 +515,16 @@ def test_cli_serve_prints_the_url_answers_and_stops_on_a_signal(tmp_path, signam
 
     tsmjson.write(small_map(), tmp_path / "tsm.json")
     exe = Path(sys.executable).with_name("tsm-kg")
+
+    def start() -> None:
+        # A shell starts a background job (`make test &`) with SIGINT ignored, and Python then
+        # installs no Ctrl-C handler of its own: the server must still stop on SIGINT.
+        if inherited == "ignored":
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
     proc = subprocess.Popen([str(exe), "serve", str(tmp_path), "--port", "0", "--timeout", "3", "--max-results", "2"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=start,
+                            env=dict(os.environ, TSM_KG_EMBEDDINGS="0"))
     try:
         line = proc.stdout.readline()
         assert line.startswith(f"serving {tmp_path} at http://127.0.0.1:") and "/sparql" in line
@@ -530,7 +539,7 @@ def test_cli_serve_prints_the_url_answers_and_stops_on_a_signal(tmp_path, signam
         assert len(helpers) >= 3  # the zygote and its workers
     finally:
         proc.send_signal(getattr(signal, signame))
-        out, err = proc.communicate(timeout=15)
+        out, err = proc.communicate(timeout=5)
     assert proc.returncode == 0 and "stopped" in err
     deadline = time.monotonic() + 10
     while any(alive(p) for p in helpers) and time.monotonic() < deadline:
