@@ -276,9 +276,10 @@ def _preload_model() -> None:
     from tsm_kg import textmodel
     from tsm_kg.qa.resolve import similarity_enabled
 
-    if textmodel.available() and similarity_enabled():
+    # the question fallback runs the light ONNX encoder (tsm_kg.textmodel.encoder), never sentence-transformers
+    if textmodel.encoder_available() and similarity_enabled():
         try:
-            textmodel.sentence_model()
+            textmodel.encoder()
         except TsmError as exc:  # the fallback then says so in its answers; the answerer keeps going
             log.warning("%s", exc)
 
