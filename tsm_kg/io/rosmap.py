@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import math
 import os
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +67,7 @@ import numpy as np
 
 from tsm_kg.errors import MapError
 from tsm_kg.io.atomic import atomic_write
+from tsm_kg.io.files import MAX_COORDINATE, open_regular, read_yaml
 from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 #: The keys every map YAML must have (``mode`` is optional).
@@ -78,6 +80,17 @@ SAVE_OCCUPIED = 0
 SAVE_UNKNOWN = 205
 SAVE_OCCUPIED_THRESH = 0.65
 SAVE_FREE_THRESH = 0.196
+
+#: Most cells a map image may declare (checked before decoding): 100 million, a square of 10,000 cells
+#: a side, 500 m at 5 cm. Past it, a MapError naming the file and the size (docs/limits.md).
+MAX_CELLS = 100_000_000
+#: Resolutions (metres per cell) outside this range are errors: the cell arithmetic stays finite.
+MIN_RESOLUTION = 1e-6
+MAX_RESOLUTION = 1e3
+#: The most bytes a PGM header (magic, comments, sizes) may take.
+_PGM_HEADER_BYTES = 64 << 10
+#: The image formats Pillow may open for a map (PGM has its own reader).
+_PILLOW_FORMATS = ("PNG", "BMP", "GIF", "TIFF", "JPEG")
 
 
 # --------------------------------------------------------------------------- loading
@@ -102,12 +115,15 @@ def load_map(yaml_path: str | os.PathLike[str]) -> OccupancyGrid:
     MapError
         The YAML is missing or unreadable, a key is missing or has a bad
         value (the message names the file and the key), ``origin`` has a
-        non-zero yaw, or the image is missing, unreadable or not a
-        supported kind.
+        non-zero yaw, or the image is missing, unreadable, not a supported
+        kind, larger than :data:`MAX_CELLS`, or holds samples above its
+        ``maxval``.
     """
     path = Path(yaml_path)
     meta = _read_yaml(path)
     resolution = _positive(path, meta, "resolution")
+    if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        raise MapError(f"{path}: resolution: {resolution!r} m is outside [{MIN_RESOLUTION:g}, {MAX_RESOLUTION:g}] m")
     origin = _origin(path, meta)
     negate = _negate(path, meta)
     occ_th = _probability(path, meta, "occupied_thresh")
@@ -118,60 +134,100 @@ def load_map(yaml_path: str | os.PathLike[str]) -> OccupancyGrid:
     if mode not in MODES:
         raise MapError(f"{path}: mode: expected one of {', '.join(MODES)}, got {mode!r}")
     image = meta["image"]
-    if not isinstance(image, str) or not image:
+    if not isinstance(image, str) or not image or "\x00" in image:
         raise MapError(f"{path}: image: expected a file name, got {image!r}")
     image_path = Path(image) if Path(image).is_absolute() else path.parent / image
-    value = _read_image(image_path, path, mode)
-    state = classify(value, negate=negate, occupied_thresh=occ_th, free_thresh=free_th, mode=mode)
+    counts, full = _read_image(image_path, path, mode)
+    state = classify(counts, full=full, negate=negate, occupied_thresh=occ_th, free_thresh=free_th, mode=mode)
+    extent = max(abs(origin[0]), abs(origin[1])) + max(state.shape) * resolution
+    if extent > MAX_COORDINATE:
+        raise MapError(f"{path}: the map reaches {extent:.3g} m from 0, beyond the limit of {MAX_COORDINATE:g} m")
     return OccupancyGrid(state, resolution, origin, str(path))
 
 
 def classify(
-    value: np.ndarray,
+    counts: np.ndarray,
     *,
+    full: int = 255,
     negate: bool = False,
     occupied_thresh: float = SAVE_OCCUPIED_THRESH,
     free_thresh: float = SAVE_FREE_THRESH,
     mode: str = "trinary",
 ) -> np.ndarray:
-    """Apply ``map_server``'s rule to pixel values ``v`` in [0, 255]; return an int8 state array.
+    """Apply ``map_server``'s rule to integer samples ``0..full``; return an int8 state array.
+
+    A sample ``s`` stands for the pixel value ``v = 255 * s / full`` (``full``
+    is a PGM's ``maxval``, 65535 for a 16-bit PNG, or ``255 * k`` for the
+    sum of ``k`` channels). The rule is decided in exact rational
+    arithmetic, with each threshold taken as the decimal the YAML wrote
+    (``0.196`` is 196/1000, not the nearest double): a value exactly on a
+    threshold is never occupied or free, whatever the scaling, so a
+    ``map_saver`` unknown (205 of 255, p = 0.19608) stays unknown at any
+    ``maxval``.
 
     Examples
     --------
-    >>> classify(np.array([254.0, 205.0, 0.0, 80.0])).tolist()
+    >>> classify(np.array([254, 205, 0, 80])).tolist()
     [0, -1, 1, 1]
-    >>> classify(np.array([254.0, 0.0]), negate=True).tolist()
+    >>> classify(np.array([254, 0]), negate=True).tolist()
     [1, 0]
+    >>> classify(np.array([804, 803]), full=1000).tolist()  # p = 0.196 exactly: unknown; 0.197: unknown
+    [-1, -1]
+    >>> classify(np.array([805]), full=1000).tolist()  # p = 0.195: free
+    [0]
     """
-    v = np.asarray(value, dtype=np.float64)
-    if negate:
-        v = 255.0 - v
+    values = np.asarray(counts)
+    if values.size and values.dtype.kind == "f":
+        if not np.array_equal(values, np.floor(values)):
+            raise ValueError("classify takes integer samples 0..full")
+        values = values.astype(np.int64)
+    if values.size and (int(values.min()) < 0 or int(values.max()) > full):
+        raise ValueError(f"samples must lie in 0..{full}")
+    return _state_table(full, bool(negate), _decimal(occupied_thresh), _decimal(free_thresh), mode)[values]
+
+
+def _decimal(value: float) -> Fraction:
+    """The decimal a float was written as (its shortest repr), exactly."""
+    return Fraction(repr(float(value)))
+
+
+def _state_table(full: int, negate: bool, occ: Fraction, free: Fraction, mode: str) -> np.ndarray:
+    """State of every sample 0..full (map_server's trinary rule, exactly; see :func:`classify`)."""
+    s = np.arange(full + 1, dtype=np.int64)
+    # p is linear in s: p = alpha + beta * s, with rational alpha and beta.
     if mode == "raw":
-        p = v / 100.0
-        unknown = v > 100.0
+        # raw: the value itself is the occupancy percentage; v > 100 is unknown.
+        alpha, beta = (Fraction(255, 100), Fraction(-255, 100 * full)) if negate else (Fraction(0), Fraction(255, 100 * full))
+        v_over_100 = _above(s, alpha, beta, Fraction(1))
     else:
-        p = (255.0 - v) / 255.0
-        unknown = np.zeros(v.shape, dtype=bool)
-    state = np.full(v.shape, UNKNOWN, dtype=np.int8)
-    # Occupied is tested first, as map_server does, so it wins if the thresholds meet.
-    occupied = (p > occupied_thresh) & ~unknown
-    free = (p < free_thresh) & ~occupied & ~unknown
-    state[occupied] = OCCUPIED
-    state[free] = FREE
-    return state
+        alpha, beta = (Fraction(0), Fraction(1, full)) if negate else (Fraction(1), Fraction(-1, full))
+        v_over_100 = np.zeros(s.shape, dtype=bool)
+    occupied = _above(s, alpha, beta, occ) & ~v_over_100
+    free_mask = _below(s, alpha, beta, free) & ~occupied & ~v_over_100
+    table = np.full(full + 1, UNKNOWN, dtype=np.int8)
+    table[occupied] = OCCUPIED
+    table[free_mask] = FREE
+    return table
+
+
+def _above(s: np.ndarray, alpha: Fraction, beta: Fraction, c: Fraction) -> np.ndarray:
+    """``alpha + beta * s > c`` for integer ``s``, exactly."""
+    k = (c - alpha) / beta  # beta != 0
+    if beta > 0:
+        return s > math.floor(k)
+    return s < math.ceil(k)
+
+
+def _below(s: np.ndarray, alpha: Fraction, beta: Fraction, c: Fraction) -> np.ndarray:
+    """``alpha + beta * s < c`` for integer ``s``, exactly."""
+    k = (c - alpha) / beta
+    if beta > 0:
+        return s < math.ceil(k)
+    return s > math.floor(k)
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
-    import yaml
-
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MapError(f"{path}: cannot read map YAML: {exc}") from None
-    try:
-        meta = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise MapError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+    meta = read_yaml(path, "map YAML", error=MapError, missing="cannot read map YAML: no such file")
     if not isinstance(meta, dict):
         raise MapError(f"{path}: expected a mapping of map_server keys, got {type(meta).__name__}")
     for key in REQUIRED_KEYS:
@@ -184,6 +240,8 @@ def _number(path: Path, meta: dict[str, Any], key: str, value: Any = None) -> fl
     value = meta[key] if value is None else value
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise MapError(f"{path}: {key}: expected a finite number, got {value!r}")
+    if abs(value) > MAX_COORDINATE:
+        raise MapError(f"{path}: {key}: {value!r} is beyond the limit of {MAX_COORDINATE:g}")
     return float(value)
 
 
@@ -204,11 +262,16 @@ def _probability(path: Path, meta: dict[str, Any], key: str) -> float:
 def _origin(path: Path, meta: dict[str, Any]) -> tuple[float, float]:
     origin = meta["origin"]
     if not isinstance(origin, (list, tuple)) or len(origin) != 3:
-        raise MapError(f"{path}: origin: expected [x, y, yaw], got {origin!r}")
+        raise MapError(f"{path}: origin: expected [x, y, yaw], got {_short(origin)}")
     x, y, yaw = (_number(path, meta, "origin", v) for v in origin)
     if yaw != 0.0:
         raise MapError(f"{path}: origin: yaw {yaw!r} is not supported (only 0: rotate the map image instead)")
     return (x, y)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _negate(path: Path, meta: dict[str, Any]) -> bool:
@@ -217,35 +280,34 @@ def _negate(path: Path, meta: dict[str, Any]) -> bool:
         return value
     if isinstance(value, int) and value in (0, 1):
         return bool(value)
-    raise MapError(f"{path}: negate: expected 0 or 1, got {value!r}")
+    raise MapError(f"{path}: negate: expected 0 or 1, got {_short(value)}")
 
 
-def _read_image(image_path: Path, yaml_path: Path, mode: str) -> np.ndarray:
-    """Return the image's per-pixel values in [0, 255] as float64, shape (H, W)."""
-    try:
-        data = image_path.read_bytes()
-    except OSError as exc:
-        raise MapError(f"{yaml_path}: image: cannot read {image_path}: {exc.strerror or exc}") from None
-    if data[:2] == b"P5":
-        return read_pgm(data, str(image_path))
-    if data[:2] in (b"P1", b"P2", b"P3", b"P4", b"P6"):
-        raise MapError(f"{yaml_path}: image: {image_path} is a {data[:2].decode()} netpbm file; only P5 is supported")
-    return _read_pillow(data, image_path, yaml_path, mode)
+def _read_image(image_path: Path, yaml_path: Path, mode: str) -> tuple[np.ndarray, int]:
+    """The image's samples (integers, shape (H, W)) and the sample that means white."""
+    if not os.path.lexists(image_path):
+        raise MapError(f"{yaml_path}: image: cannot read {image_path}: no such file")
+    with open_regular(image_path, "map image", MapError) as handle:
+        try:
+            head = handle.read(2)
+            handle.seek(0)
+        except OSError as exc:
+            raise MapError(f"{yaml_path}: image: cannot read {image_path}: {exc.strerror or exc}") from None
+        if head == b"P5":
+            return _read_pgm_file(handle, str(image_path))
+        if head in (b"P1", b"P2", b"P3", b"P4", b"P6"):
+            raise MapError(f"{yaml_path}: image: {image_path} is a {head.decode()} netpbm file; only P5 is supported")
+        return _read_pillow(handle, image_path, yaml_path, mode)
 
 
-def read_pgm(data: bytes, name: str = "image") -> np.ndarray:
-    """Decode a binary PGM (P5) into values in [0, 255] (float64, shape (H, W)).
+def _check_cells(name: str, width: int, height: int) -> None:
+    if width * height > MAX_CELLS:
+        raise MapError(f"{name}: image of {width}x{height} = {width * height:,} cells is larger than the limit of "
+                       f"{MAX_CELLS:,} cells (docs/limits.md)")
 
-    ``maxval`` up to 255 is one byte a sample, up to 65535 two bytes,
-    big-endian (the netpbm rule); samples are scaled by ``255 / maxval``.
 
-    Examples
-    --------
-    >>> read_pgm(b"P5 2 1 65535\\n" + bytes([0xFF, 0xFF, 0x00, 0x00])).tolist()
-    [[255.0, 0.0]]
-    >>> read_pgm(b"P5\\n# a comment\\n1 1\\n255\\n\\xcd").tolist()
-    [[205.0]]
-    """
+def _pgm_header(data: bytes, name: str) -> tuple[int, int, int, int]:
+    """Width, height, maxval and the offset of the first sample of a P5 header in ``data``."""
     fields: list[int] = []
     pos = 2
     while len(fields) < 3:
@@ -257,9 +319,9 @@ def read_pgm(data: bytes, name: str = "image") -> np.ndarray:
             else:
                 pos += 1
         start = pos
-        while pos < len(data) and data[pos : pos + 1].isdigit():
+        while pos < len(data) and pos - start < 12 and data[pos : pos + 1].isdigit():
             pos += 1
-        if start == pos:
+        if start == pos or (pos < len(data) and data[pos : pos + 1].isdigit()):
             raise MapError(f"{name}: malformed PGM header (expected width, height and maxval)")
         fields.append(int(data[start:pos]))
     width, height, maxval = fields
@@ -270,49 +332,114 @@ def read_pgm(data: bytes, name: str = "image") -> np.ndarray:
         raise MapError(f"{name}: PGM size {width}x{height} is empty")
     if not 0 < maxval < 65536:
         raise MapError(f"{name}: PGM maxval {maxval} is not in 1..65535")
+    return width, height, maxval, pos
+
+
+def _pgm_samples(data: bytes | memoryview, pos: int, width: int, height: int, maxval: int, name: str) -> np.ndarray:
     dtype = np.dtype(">u2") if maxval > 255 else np.dtype(np.uint8)
     need = width * height * dtype.itemsize
     if len(data) - pos < need:
         raise MapError(f"{name}: PGM data is truncated ({len(data) - pos} of {need} bytes for {width}x{height})")
     samples = np.frombuffer(data, dtype=dtype, count=width * height, offset=pos).reshape(height, width)
-    values = samples.astype(np.float64)
-    if maxval != 255:
-        values *= 255.0 / maxval
-    return values
+    if maxval not in (255, 65535):
+        above = samples > maxval
+        if above.any():
+            r, c = np.argwhere(above)[0]
+            raise MapError(f"{name}: {int(above.sum()):,} PGM sample(s) above maxval {maxval} "
+                           f"(first at row {r}, col {c}: {int(samples[r, c])})")
+    return samples.astype(np.uint16 if maxval > 255 else np.uint8)
 
 
-def _read_pillow(data: bytes, image_path: Path, yaml_path: Path, mode: str) -> np.ndarray:
-    import io
+def read_pgm(data: bytes, name: str = "image") -> tuple[np.ndarray, int]:
+    """Decode a binary PGM (P5): its samples (shape (H, W)) and ``maxval``.
+
+    ``maxval`` up to 255 is one byte a sample, up to 65535 two bytes,
+    big-endian (the netpbm rule). A sample above ``maxval`` is an error, and
+    so is an image of more than :data:`MAX_CELLS` cells.
+
+    Examples
+    --------
+    >>> samples, maxval = read_pgm(b"P5 2 1 65535\\n" + bytes([0xFF, 0xFF, 0x00, 0x00]))
+    >>> samples.tolist(), maxval
+    ([[65535, 0]], 65535)
+    >>> read_pgm(b"P5\\n# a comment\\n1 1\\n255\\n\\xcd")[0].tolist()
+    [[205]]
+    >>> read_pgm(b"P5 2 1 100\\n\\x64\\xcd")
+    Traceback (most recent call last):
+    ...
+    tsm_kg.errors.MapError: image: 1 PGM sample(s) above maxval 100 (first at row 0, col 1: 205)
+    """
+    width, height, maxval, pos = _pgm_header(data, name)
+    _check_cells(name, width, height)
+    return _pgm_samples(data, pos, width, height, maxval, name), maxval
+
+
+def _read_pgm_file(handle: Any, name: str) -> tuple[np.ndarray, int]:
+    """Read a P5 file: the header first, then exactly the samples it declares (no more)."""
+    try:
+        head = handle.read(_PGM_HEADER_BYTES)
+        width, height, maxval, pos = _pgm_header(head, name)
+        _check_cells(name, width, height)
+        need = width * height * (2 if maxval > 255 else 1)
+        handle.seek(pos)
+        data = handle.read(need)
+    except OSError as exc:
+        raise MapError(f"{name}: cannot read: {exc.strerror or exc}") from None
+    return _pgm_samples(data, 0, width, height, maxval, name), maxval
+
+
+def _read_pillow(handle: Any, image_path: Path, yaml_path: Path, mode: str) -> tuple[np.ndarray, int]:
+    import warnings
 
     from PIL import Image, UnidentifiedImageError
 
+    where = f"{yaml_path}: image: cannot decode {image_path}"
     try:
-        with Image.open(io.BytesIO(data)) as img:
-            img.load()
-            return _pillow_values(img, mode)
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
-        raise MapError(f"{yaml_path}: image: cannot decode {image_path}: {exc}") from None
+        with warnings.catch_warnings():
+            # Every Pillow warning (a truncated chunk, a bad EXIF block) is an error here, never a
+            # line on the user's terminal. Its decompression-bomb warning is left out: the size
+            # check below, before any decoding, is ours and names our limit.
+            warnings.simplefilter("error")
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(handle, formats=_PILLOW_FORMATS) as img:
+                width, height = img.size
+                _check_cells(str(image_path), width, height)
+                img.load()
+                return _pillow_samples(img, mode, str(image_path))
+    except Image.DecompressionBombError:
+        # Pillow refuses twice its MAX_IMAGE_PIXELS at open, before our check sees the size
+        raise MapError(f"{image_path}: image declares more than {2 * (Image.MAX_IMAGE_PIXELS or 0):,} pixels, "
+                       f"larger than the limit of {MAX_CELLS:,} cells (docs/limits.md)") from None
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, EOFError, Warning) as exc:
+        raise MapError(f"{where}: {' '.join(str(exc).split()) or type(exc).__name__}") from None
+    except MemoryError:
+        raise MapError(f"{where}: out of memory while decoding") from None
 
 
-def _pillow_values(img: Any, mode: str) -> np.ndarray:
-    """Per-pixel values in [0, 255] of a Pillow image, averaging channels as ``map_server`` does."""
+def _pillow_samples(img: Any, mode: str, name: str) -> tuple[np.ndarray, int]:
+    """Integer samples of a Pillow image and the sample of white, channels summed as ``map_server`` averages them."""
     if img.mode == "P":
         img = img.convert("RGBA" if "transparency" in img.info else "RGB")
+    elif img.mode == "PA":
+        img = img.convert("RGBA")
     elif img.mode == "1":
         img = img.convert("L")
     if img.mode in ("I;16", "I;16B", "I;16L", "I"):
         # 16-bit greyscale PNG: Pillow gives integers 0..65535.
-        return np.asarray(img, dtype=np.float64) * (255.0 / 65535.0)
-    if img.mode == "F":
-        raise MapError("floating-point images are not map images")
-    arr = np.asarray(img, dtype=np.float64)
+        arr = np.asarray(img)
+        if arr.size and (int(arr.min()) < 0 or int(arr.max()) > 65535):
+            raise MapError(f"{name}: 32-bit integer image with values outside 0..65535 is not a map image")
+        return arr.astype(np.uint16), 65535
+    if img.mode not in ("L", "LA", "La", "RGB", "RGBA", "RGBa"):
+        raise MapError(f"{name}: image mode {img.mode} is not a map image (greyscale, RGB(A) or palette)")
+    arr = np.asarray(img)
     if arr.ndim == 2:
-        return arr
-    has_alpha = img.mode in ("LA", "RGBA", "PA", "La", "RGBa")
+        return arr, 255
+    has_alpha = img.mode in ("LA", "La", "RGBA", "RGBa")
     # map_server: trinary mode averages every channel (alpha included, "to
     # preserve existing behaviour"); scale and raw average the colours only.
     channels = arr.shape[2] if (mode == "trinary" or not has_alpha) else arr.shape[2] - 1
-    return arr[:, :, :channels].mean(axis=2)
+    return arr[:, :, :channels].sum(axis=2, dtype=np.uint16), 255 * channels
 
 
 # --------------------------------------------------------------------------- writing
