@@ -150,7 +150,7 @@ def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         evaluate_dir(out, tmp_path / "missing.json")
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
-    with pytest.raises(FormatError, match="bad.json: not a JSON truth file"):
+    with pytest.raises(FormatError, match="bad.json: not valid JSON"):
         evaluate_dir(out, bad)
     bad.write_text("[1, 2]")
     with pytest.raises(FormatError, match="a 'rooms' object"):

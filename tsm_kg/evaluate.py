@@ -62,7 +62,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections import Counter, defaultdict
@@ -396,25 +395,18 @@ def evaluate_dir(
     ``exploration_truth.json``) replaces the truth's own; ``kwargs`` go to
     :func:`evaluate`.
     """
+    from tsm_kg.io.files import read_json
     from tsm_kg.io.tsmfile import read_tsm, tsm_file
 
     tsm = read_tsm(out)
     report_path = tsm_file(out).parent / "report.json"
     report = None
-    if report_path.is_file():
-        try:
-            report = json.loads(report_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise FormatError(f"{report_path}: not a JSON report: {exc}") from None
+    if os.path.lexists(report_path):
+        report = read_json(report_path, "build report")
     truth = read_truth(truth_path)
     if frames is not None:
         p = Path(frames)
-        try:
-            extra = json.loads(p.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise FormatError(f"{p}: no such frames file") from None
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise FormatError(f"{p}: not a JSON file: {exc}") from None
+        extra = read_json(p, "frames file")
         if not isinstance(extra, dict) or not isinstance(extra.get("frame_rooms"), list):
             raise FormatError(f"{p}: expected a JSON object with a 'frame_rooms' list (the true room of every frame)")
         truth = {**truth, "frame_rooms": extra["frame_rooms"]}

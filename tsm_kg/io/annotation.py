@@ -47,10 +47,14 @@ from typing import Any
 
 from tsm_kg.errors import AnnotationError, FormatError
 from tsm_kg.io.atomic import atomic_write
+from tsm_kg.io.files import MAX_COORDINATE, read_yaml
 from tsm_kg.model import ID_PATTERN
 from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 
 DEFAULT_SPACING = 0.4
+#: Most points a door's point group may have (both sides together, paper III-A-1 step 4): a door
+#: of 2 m at b = 0.4 has 4. Past it an AnnotationError names the door and the count.
+MAX_DOOR_POINTS = 100_000
 _TOP_KEYS = ("map", "door_point_spacing", "rooms", "doors")
 _ROOM_KEYS = ("id", "label", "position")
 _DOOR_KEYS = ("id", "a", "b", "rooms")
@@ -66,17 +70,9 @@ def read(path: str | os.PathLike[str]) -> Annotation:
         has a bad value; the message names the file, the key and the room
         or door.
     """
-    import yaml
-
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise AnnotationError(f"{p}: cannot read topology annotation: {exc}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise AnnotationError(f"{p}: not valid YAML: {' '.join(str(exc).split())}") from None
+    data = read_yaml(p, "topology annotation", error=AnnotationError,
+                     missing="cannot read topology annotation: no such file")
     return from_dict(data, str(p))
 
 
@@ -96,12 +92,14 @@ def from_dict(data: Any, source: str = "topology.yaml") -> Annotation:
 
     raw_rooms = _need(source, "top level", data, "rooms")
     if not isinstance(raw_rooms, list):
-        raise AnnotationError(f"{source}: rooms: expected a list, got {_kind(raw_rooms)}")
+        raise AnnotationError(f"{source}: rooms: expected a list of rooms (- id: room_1, label: kitchen_1, "
+                              f"position: [x, y]), got {_kind(raw_rooms)}")
     raw_doors = data.get("doors", [])
     if raw_doors is None:
         raw_doors = []
     if not isinstance(raw_doors, list):
-        raise AnnotationError(f"{source}: doors: expected a list, got {_kind(raw_doors)}")
+        raise AnnotationError(f"{source}: doors: expected a list of doors (- id: door_1, a: [x, y], b: [x, y]), "
+                              f"got {_kind(raw_doors)}")
 
     seen: dict[str, str] = {}  # id -> where it was first defined
     labels: dict[str, str] = {}
@@ -120,6 +118,7 @@ def from_dict(data: Any, source: str = "topology.yaml") -> Annotation:
     for i, raw in enumerate(raw_doors):
         door = _door(source, i, raw, room_ids)
         _unique(source, f"doors[{i}]", door.id, seen)
+        _check_point_count(source, f"doors[{i}] ({door.id})", door, float(spacing))
         doors.append(door)
     return Annotation(map_ref, tuple(rooms), tuple(doors), float(spacing))
 
@@ -162,6 +161,29 @@ def _door(source: str, i: int, raw: Any, room_ids: set[str]) -> DoorSpec:
     return _build(source, where, DoorSpec, door_id, a, b, rooms)
 
 
+def door_point_count(a: tuple[float, float], b: tuple[float, float], spacing: float) -> int:
+    """How many points the point group of a door from ``a`` to ``b`` gets at ``spacing`` (both sides).
+
+    The same count as :func:`tsm_kg.topology.doors.point_group` gives, found
+    without making the points, so that a tiny spacing is refused before it
+    costs anything.
+
+    >>> door_point_count((0.0, 0.0), (0.0, 2.0), 0.4)
+    4
+    >>> door_point_count((0.0, 0.0), (0.0, 0.8), 1e-9)
+    800000000
+    """
+    half = math.hypot(b[0] - a[0], b[1] - a[1]) / 2.0
+    return 2 * math.floor(half / spacing * (1.0 + 1e-9))
+
+
+def _check_point_count(source: str, where: str, door: DoorSpec, spacing: float) -> None:
+    count = door_point_count(door.a, door.b, spacing)
+    if count > MAX_DOOR_POINTS:
+        raise AnnotationError(f"{source}: {where}: door_point_spacing {spacing!r} m gives {count:,} door points, "
+                              f"more than the limit of {MAX_DOOR_POINTS:,} (docs/limits.md)")
+
+
 def _id(source: str, where: str, raw: dict[str, Any]) -> str:
     value = _need(source, where, raw, "id")
     if not isinstance(value, str) or not ID_PATTERN.match(value):
@@ -174,6 +196,9 @@ def _point(source: str, where: str, key: str, value: Any) -> tuple[float, float]
     ok = ok and all(not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) for v in value)
     if not ok:
         raise AnnotationError(f"{source}: {where}: {key}: expected [x, y] (two finite numbers), got {_kind(value)}")
+    if any(abs(v) > MAX_COORDINATE for v in value):
+        raise AnnotationError(f"{source}: {where}: {key}: {_kind(value)} lies beyond the limit of "
+                              f"{MAX_COORDINATE:g} m from the origin")
     return (float(value[0]), float(value[1]))
 
 
@@ -205,7 +230,9 @@ def _build(source: str, where: str, cls: Any, *args: Any) -> Any:
 def _kind(value: Any) -> str:
     if value is None:
         return "nothing"
-    text = repr(value)
+    if isinstance(value, dict):
+        return "an empty mapping {}" if not value else f"a mapping of {len(value)} key(s)"
+    text = repr(value) if not isinstance(value, (list, tuple)) or len(value) <= 10 else f"[... {len(value)} items]"
     return f"{type(value).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
 
 

@@ -53,12 +53,14 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from tsm_kg.errors import ConfigError, FormatError
+from tsm_kg.io.files import read_yaml
 from tsm_kg.model import check_id
 
 __all__ = ["BuildConfig", "DetectorConfig", "ExplorationConfig", "read", "from_dict", "MODE_ROOMS", "MODE_EXPLORATION"]
@@ -128,19 +130,8 @@ def read(path: str | os.PathLike[str]) -> BuildConfig:
         The file is missing, is not YAML, or breaks a rule of the format
         (the message names the file and the key).
     """
-    import yaml
-
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: build configuration not found") from None
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML ({' '.join(str(exc).split())})") from None
+    data = read_yaml(p, "build configuration", error=ConfigError, missing="build configuration not found")
     return from_dict(data, p)
 
 
@@ -180,7 +171,8 @@ def from_dict(data: Any, source: str | os.PathLike[str]) -> BuildConfig:
 
 def _rooms(src: Path, base: Path, raw: Any) -> dict[str, Path]:
     if not isinstance(raw, dict) or not raw:
-        raise ConfigError(f"{src}: 'rooms' must map room ids to sequence folders, got {_kind(raw)}")
+        raise ConfigError(f"{src}: 'rooms' must map room ids to sequence folders (room_1: scans/room_1), "
+                          f"got {_kind(raw)}")
     out: dict[str, Path] = {}
     for room_id, folder in raw.items():
         try:
@@ -231,25 +223,45 @@ def _detector(src: Path, base: Path, raw: Any) -> DetectorConfig:
 def _path(src: Path, base: Path, key: str, value: Any, *, want: str) -> Path:
     if not isinstance(value, str) or not value.strip():
         raise ConfigError(f"{src}: key '{key}' must be a path relative to the config file, got {_kind(value)}")
+    if "\x00" in value:
+        raise ConfigError(f"{src}: key '{key}': {value!r} is not a path (it holds a NUL byte)")
     p = base / value
-    if want == "dir" and not p.is_dir():
-        raise ConfigError(f"{src}: key '{key}': folder {value!r} not found (looked for {p})")
-    if want == "file" and not p.is_file():
-        raise ConfigError(f"{src}: key '{key}': file {value!r} not found (looked for {p})")
+    try:
+        mode = p.stat().st_mode
+    except OSError:
+        mode = None
+    if want == "dir" and (mode is None or not stat.S_ISDIR(mode)):
+        what = "not found" if mode is None else "is not a folder"
+        raise ConfigError(f"{src}: key '{key}': folder {value!r} {what} (looked for {p})")
+    if want == "file" and (mode is None or not stat.S_ISREG(mode)):
+        what = "not found" if mode is None else ("is a folder" if stat.S_ISDIR(mode) else "is not a regular file")
+        raise ConfigError(f"{src}: key '{key}': file {value!r} {what} (looked for {p})")
     return p
+
+
+#: Upper bounds of the numbers of a configuration (docs/limits.md): beyond them no robot or
+#: recording makes sense, and products such as v * n (eq. 29) could overflow.
+MAXIMA = {"robot_radius": 1e3, "exploration.robot_speed": 1e3, "exploration.log_interval": 1e6,
+          "exploration.fps": 1e6}
 
 
 def _number(src: Path, key: str, value: Any, *, minimum: float, strict: bool = True) -> float:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     if not ok or (value <= minimum if strict else value < minimum):
         rel = ">" if strict else ">="
-        raise ConfigError(f"{src}: key '{key}' must be a number {rel} {minimum:g}, got {value!r}")
+        raise ConfigError(f"{src}: key '{key}' must be a number {rel} {minimum:g}, "
+                          f"got {_kind(value) if isinstance(value, (dict, list)) or value is None else repr(value)}")
+    if value > MAXIMA.get(key, math.inf):
+        raise ConfigError(f"{src}: key '{key}' must be at most {MAXIMA[key]:g}, got {value!r}")
     return float(value)
 
 
 def _kind(value: Any) -> str:
     if value is None:
         return "nothing"
-    if isinstance(value, (dict, list)):
-        return f"a {type(value).__name__}"
-    return f"{type(value).__name__} {value!r}"
+    if isinstance(value, dict):
+        return "an empty mapping {}" if not value else f"a mapping of {len(value)} key(s)"
+    if isinstance(value, list):
+        return "an empty list []" if not value else f"a list of {len(value)} item(s)"
+    text = repr(value)
+    return f"{type(value).__name__} {text if len(text) <= 60 else text[:57] + '...'}"

@@ -32,14 +32,18 @@ import csv
 import io
 import math
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from tsm_kg.errors import SequenceError
 from tsm_kg.io.atomic import atomic_write
+from tsm_kg.io.files import MAX_COORDINATE, read_text
 
 __all__ = ["ExplorationLog", "read", "write", "dumps"]
 
+#: Largest timestamp (s) a log may hold: about 32 years, far beyond any recording.
+MAX_TIME = 1e9
 _REQUIRED = ("t", "x", "y")
 _OPTIONAL = ("yaw",)
 
@@ -77,19 +81,25 @@ def read(path: str | os.PathLike[str]) -> ExplorationLog:
         the wrong number of cells, or ``t`` does not increase.
     """
     p = Path(path)
+    text = read_text(p, "exploration log", error=SequenceError, missing="exploration log not found")
+    # rows are parsed one at a time: the floats are kept, the text cells are not
+    reader = csv.reader(io.StringIO(text))
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SequenceError(f"{p}: exploration log not found") from None
-    except OSError as exc:
-        raise SequenceError(f"{p}: cannot read ({exc.strerror})") from None
-    rows = list(csv.reader(io.StringIO(text)))
-    # the line number of a row is its index + 1 (csv keeps blank lines as empty rows)
-    numbered = [(i + 1, row) for i, row in enumerate(rows) if any(cell.strip() for cell in row)]
-    if not numbered:
-        raise SequenceError(f"{p}: empty file, expected a header 't,x,y' (optionally ',yaw')")
-    head_line, head = numbered[0]
+        # the line number of a row is its index + 1 (csv keeps blank lines as empty rows)
+        numbered = ((i + 1, row) for i, row in enumerate(reader) if any(cell.strip() for cell in row))
+        first = next(numbered, None)
+        if first is None:
+            raise SequenceError(f"{p}: empty file, expected a header 't,x,y' (optionally ',yaw')")
+        return _parse(p, first, numbered)
+    except csv.Error as exc:
+        raise SequenceError(f"{p}: line {reader.line_num}: not valid CSV: {exc}") from None
+
+
+def _parse(p: Path, first: tuple[int, list[str]], numbered: Iterator[tuple[int, list[str]]]) -> ExplorationLog:
+    head_line, head = first
     header = [h.strip().lower() for h in head]
+    if len(header) > 8:
+        raise SequenceError(f"{p}: line {head_line}: header has {len(header)} columns (expected t,x,y[,yaw])")
     for name in _REQUIRED:
         if name not in header:
             raise SequenceError(f"{p}: line {head_line}: header {header} lacks column {name!r} (expected t,x,y[,yaw])")
@@ -98,16 +108,19 @@ def read(path: str | os.PathLike[str]) -> ExplorationLog:
         what = f"unknown column(s) {unknown}" if unknown else "a repeated column"
         raise SequenceError(f"{p}: line {head_line}: header {header} has {what} (expected t,x,y[,yaw])")
     cols: dict[str, list[float]] = {h: [] for h in header}
-    for line, row in numbered[1:]:
+    for line, row in numbered:
         if len(row) != len(header):
             raise SequenceError(f"{p}: line {line}: {len(row)} cells, the header has {len(header)}")
         for name, cell in zip(header, row):
             try:
                 value = float(cell)
             except ValueError:
-                raise SequenceError(f"{p}: line {line}, column {name}: {cell.strip()!r} is not a number") from None
+                raise SequenceError(f"{p}: line {line}, column {name}: {_short(cell)} is not a number") from None
             if not math.isfinite(value):
-                raise SequenceError(f"{p}: line {line}, column {name}: {cell.strip()!r} is not finite")
+                raise SequenceError(f"{p}: line {line}, column {name}: {_short(cell)} is not finite")
+            if abs(value) > (MAX_TIME if name == "t" else MAX_COORDINATE):
+                limit = f"{MAX_TIME:g} s" if name == "t" else f"{MAX_COORDINATE:g} m"
+                raise SequenceError(f"{p}: line {line}, column {name}: {_short(cell)} is beyond the limit of {limit}")
             cols[name].append(value)
         t = cols["t"]
         if len(t) >= 2 and not t[-1] > t[-2]:
@@ -117,6 +130,11 @@ def read(path: str | os.PathLike[str]) -> ExplorationLog:
         raise SequenceError(f"{p}: no rows after the header")
     yaw = tuple(cols["yaw"]) if "yaw" in cols else None
     return ExplorationLog(tuple(cols["t"]), tuple(cols["x"]), tuple(cols["y"]), yaw)
+
+
+def _short(cell: str) -> str:
+    text = repr(cell.strip())
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def dumps(log: ExplorationLog) -> str:

@@ -15,7 +15,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -23,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from tsm_kg.errors import FormatError
+from tsm_kg.io.files import read_json
 from tsm_kg.model import Point2
 
 __all__ = ["DoorRecord", "read_truth", "check_truth", "door_records"]
@@ -70,13 +70,7 @@ def check_truth(data: Any, source: str = "truth.json") -> dict[str, Any]:
 def read_truth(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a truth JSON file; raise :class:`FormatError` naming the file if it is unusable."""
     p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FormatError(f"{p}: no such truth file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise FormatError(f"{p}: not a JSON truth file: {str(exc) or type(exc).__name__}") from None
-    return check_truth(data, str(p))
+    return check_truth(read_json(p, "truth file", missing="no such truth file"), str(p))
 
 
 def door_records(truth: Mapping[str, Any]) -> dict[str, DoorRecord]:

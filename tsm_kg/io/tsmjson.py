@@ -29,6 +29,7 @@ from typing import Any
 
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_write
+from tsm_kg.io.files import MAX_COORDINATE, MAX_JSON_BYTES, loads_json, read_text
 from tsm_kg.model import CoordinateFrame, TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, TopoMap
 
 # --------------------------------------------------------------------------- writing
@@ -147,6 +148,9 @@ def _num(ctx: _Ctx, value: Any) -> float:
         raise ctx.fail(f"expected a number, got {_kind(value)}")
     if not math.isfinite(value):
         raise ctx.fail(f"expected a finite number, got {value!r}")
+    if abs(value) > MAX_COORDINATE:
+        # positions, sizes and distances of a building; past it squares and sums could overflow
+        raise ctx.fail(f"{value!r} is beyond the limit of {MAX_COORDINATE:g} (docs/limits.md)")
     return float(value)
 
 
@@ -164,7 +168,13 @@ def _vec(ctx: _Ctx, value: Any, n: int) -> tuple[float, ...]:
 
 
 def _kind(value: Any) -> str:
-    return "null" if value is None else f"{type(value).__name__} {json.dumps(value)[:40]}"
+    if value is None:
+        return "null"
+    if isinstance(value, dict):
+        return "an empty object {}" if not value else f"an object of {len(value)} key(s)"
+    if isinstance(value, list):
+        return "an empty list []" if not value else f"a list of {len(value)} item(s)"
+    return f"{type(value).__name__} {json.dumps(value[:40] if isinstance(value, str) else value)[:40]}"
 
 
 def _wrap(ctx: _Ctx, build: Any, *args: Any, **kwargs: Any) -> Any:
@@ -295,20 +305,12 @@ def _edge(ctx: _Ctx, raw: Any) -> Edge:
     )
 
 
-def loads(text: str, source: str = "tsm.json") -> TSM:
-    """Parse ``tsm.json`` text."""
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise FormatError(f"{source}: not valid JSON: {exc}") from None
-    return from_dict(data, source)
+def loads(text: str | bytes, source: str = "tsm.json") -> TSM:
+    """Parse ``tsm.json`` text (nesting deeper than 100 levels is an error, see :mod:`tsm_kg.io.files`)."""
+    return from_dict(loads_json(text, source), source)
 
 
 def read(path: str | os.PathLike[str]) -> TSM:
     """Read a ``tsm.json`` file; raise :class:`FormatError` naming the file and field on any fault."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(f"{p}: cannot read: {exc}") from None
-    return loads(text, str(p))
+    return loads(read_text(p, "tsm.json", limit=MAX_JSON_BYTES, missing="cannot read: no such file"), str(p))

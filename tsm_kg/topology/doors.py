@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tsm_kg.errors import AnnotationError
+from tsm_kg.io.annotation import MAX_DOOR_POINTS, door_point_count
 from tsm_kg.model import Door, Point2
 from tsm_kg.model.annotation import Annotation, DoorSpec
 from tsm_kg.model.grid import FREE, OCCUPIED, OccupancyGrid
@@ -79,6 +80,10 @@ def point_group(door_id: str, a: Point2, b: Point2, spacing: float) -> dict[str,
     """
     if not spacing > 0:
         raise ValueError(f"door point spacing must be > 0, got {spacing!r}")
+    count = door_point_count(a, b, spacing)
+    if count > MAX_DOOR_POINTS:
+        raise AnnotationError(f"door {door_id}: door_point_spacing {spacing!r} m gives {count:,} door points, "
+                              f"more than the limit of {MAX_DOOR_POINTS:,} (docs/limits.md)")
     m = midpoint(a, b)
     points: dict[str, Point2] = {}
     for side, end in (("A", a), ("B", b)):
@@ -193,12 +198,22 @@ def close_doors(grid: OccupancyGrid, annotation: Annotation, source: str = "") -
     Raises
     ------
     AnnotationError
-        A room position lies outside the grid, on an occupied or unknown
-        cell, or on a door segment; or two rooms lie in one region.
+        A door jamb lies outside the grid (by more than a cell), a room
+        position lies outside the grid, on an occupied or unknown cell, or on
+        a door segment; or two rooms lie in one region.
     """
     from scipy import ndimage
 
     pre = f"{source}: " if source else ""
+    x0, y0 = grid.origin
+    x1, y1 = x0 + grid.width * grid.resolution, y0 + grid.height * grid.resolution
+    margin = grid.resolution  # a jamb may sit on the outer face of a wall at the map's edge
+    for d in annotation.doors:
+        for name, (x, y) in (("a", d.a), ("b", d.b)):
+            if not (x0 - margin <= x <= x1 + margin and y0 - margin <= y <= y1 + margin):
+                # refused before rasterising: a jamb far outside would make a segment of millions of cells
+                raise AnnotationError(f"{pre}door {d.id}: jamb {name} {list((x, y))} is outside the map "
+                                      f"(x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}])")
     closed = np.zeros(grid.state.shape, dtype=bool)
     door_cells: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for d in annotation.doors:
