@@ -159,7 +159,7 @@ def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(FormatError, match="rooms.r1: needs a 'position'"):
         evaluate_dir(out, bad)
     (out / "report.json").write_text("{")
-    with pytest.raises(FormatError, match="report.json: not a JSON report"):
+    with pytest.raises(FormatError, match="report.json: not valid JSON"):
         evaluate_dir(out, truth)
     assert main(["evaluate", str(out), "--truth", str(tmp_path / "missing.json")]) == 2
     assert "report.json: not a JSON report" in capsys.readouterr().err
