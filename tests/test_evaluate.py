@@ -162,7 +162,7 @@ def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(FormatError, match="report.json: not valid JSON"):
         evaluate_dir(out, truth)
     assert main(["evaluate", str(out), "--truth", str(tmp_path / "missing.json")]) == 2
-    assert "report.json: not a JSON report" in capsys.readouterr().err
+    assert "report.json: not valid JSON" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["evaluate", str(out), "--truth", str(truth), "--radius", "-1"])
 
