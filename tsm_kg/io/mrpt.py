@@ -36,7 +36,6 @@ Examples
 
 from __future__ import annotations
 
-import gzip
 import math
 import os
 import struct
@@ -46,6 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.errors import MapError
+from tsm_kg.io.files import MAX_COORDINATE, MAX_IMAGE_BYTES, read_bytes
+from tsm_kg.io.rosmap import MAX_CELLS, MAX_RESOLUTION, MIN_RESOLUTION
 from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 CLASS_NAME = b"COccupancyGridMap2D"
@@ -72,6 +73,28 @@ def parse_mrpt_gridmap(
         raise MapError(
             f"{source}: thresholds must satisfy 0 <= free_thresh ({free_thresh}) <= occupied_thresh ({occupied_thresh}) <= 1"
         )
+    bits, size_x, size_y, x_min, y_min, res, pos = _header(data, source)
+    count = size_x * size_y
+    dtype = np.dtype("<i1") if bits == 8 else np.dtype("<i2")
+    if len(data) < pos + count * dtype.itemsize:
+        raise MapError(f"{source}: truncated: {size_x} x {size_y} cells need {count * dtype.itemsize} bytes, {len(data) - pos} left")
+    cells = np.frombuffer(data, dtype=dtype, count=count, offset=pos)
+    if bits == 16:
+        cells = np.floor_divide(cells, 256)  # as MRPT scales 16-bit cells to 8 bits
+    # p_occ = 1 - 1 / (1 + exp(-v / 16)) is decreasing in v: one table over the 256 possible values.
+    v = np.arange(-128, 128, dtype=np.float64)
+    p_occ = 1.0 - 1.0 / (1.0 + np.exp(-v / LOGODDS_SCALE))
+    table = np.full(256, UNKNOWN, dtype=np.int8)
+    table[p_occ > occupied_thresh] = OCCUPIED
+    table[p_occ < free_thresh] = FREE
+    state = table[cells.astype(np.int16) + 128]
+    # MRPT's row 0 is the bottom (y_min); the grid's row 0 is the top.
+    state = state.reshape(size_y, size_x)[::-1].copy()
+    return OccupancyGrid(state=state, resolution=_f32(res), origin=(_f32(x_min), _f32(y_min)), source=source)
+
+
+def _header(data: bytes, source: str) -> tuple[int, int, int, float, float, float, int]:
+    """Bits per cell, size, lower-left corner, resolution and the offset of the cells; checks them."""
     if len(data) < 1 or not data[0] & 0x80:
         raise MapError(f"{source}: not an MRPT serialized object (first byte {data[:1].hex() or 'missing'})")
     n = data[0] & 0x7F
@@ -100,8 +123,16 @@ def parse_mrpt_gridmap(
     pos += header.size
     if not (math.isfinite(res) and res > 0):
         raise MapError(f"{source}: resolution {res!r} must be positive")
+    if not MIN_RESOLUTION <= res <= MAX_RESOLUTION:
+        raise MapError(f"{source}: resolution {res!r} m is outside [{MIN_RESOLUTION:g}, {MAX_RESOLUTION:g}] m")
+    if not all(math.isfinite(v) and abs(v) <= MAX_COORDINATE for v in (x_min, x_max, y_min, y_max)):
+        raise MapError(f"{source}: limits x [{x_min}, {x_max}], y [{y_min}, {y_max}] are not finite numbers "
+                       f"within {MAX_COORDINATE:g} m")
     if size_x == 0 or size_y == 0:
         raise MapError(f"{source}: map size {size_x} x {size_y} is empty")
+    if size_x * size_y > MAX_CELLS:
+        raise MapError(f"{source}: map of {size_x} x {size_y} = {size_x * size_y:,} cells is larger than the limit "
+                       f"of {MAX_CELLS:,} cells (docs/limits.md)")
     expected_x = round((x_max - x_min) / res)
     expected_y = round((y_max - y_min) / res)
     if abs(expected_x - size_x) > 1 or abs(expected_y - size_y) > 1:
@@ -109,21 +140,7 @@ def parse_mrpt_gridmap(
             f"{source}: size {size_x} x {size_y} cells disagrees with limits "
             f"x [{x_min}, {x_max}], y [{y_min}, {y_max}] at resolution {res}"
         )
-    count = size_x * size_y
-    dtype = np.dtype("<i1") if bits == 8 else np.dtype("<i2")
-    if len(data) < pos + count * dtype.itemsize:
-        raise MapError(f"{source}: truncated: {size_x} x {size_y} cells need {count * dtype.itemsize} bytes, {len(data) - pos} left")
-    cells = np.frombuffer(data, dtype=dtype, count=count, offset=pos).astype(np.float64)
-    if bits == 16:
-        cells = np.floor(cells / 256.0)
-    p_free = 1.0 / (1.0 + np.exp(-cells / LOGODDS_SCALE))
-    p_occ = 1.0 - p_free
-    state = np.full(count, UNKNOWN, dtype=np.int8)
-    state[p_occ > occupied_thresh] = OCCUPIED
-    state[p_occ < free_thresh] = FREE
-    # MRPT's row 0 is the bottom (y_min); the grid's row 0 is the top.
-    state = state.reshape(size_y, size_x)[::-1].copy()
-    return OccupancyGrid(state=state, resolution=_f32(res), origin=(_f32(x_min), _f32(y_min)), source=source)
+    return bits, size_x, size_y, x_min, y_min, res, pos
 
 
 def load_mrpt_gridmap(
@@ -146,16 +163,29 @@ def load_mrpt_gridmap(
         unknown version, or truncated; the message names the file.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise MapError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    raw = read_bytes(p, "MRPT grid map", limit=MAX_IMAGE_BYTES, error=MapError, missing="cannot read: no such file")
     if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError, zlib.error) as exc:
-            raise MapError(f"{p}: broken gzip data: {exc}") from None
+        # Inflate only what the header declares: a small file may inflate to gigabytes.
+        head = _gunzip(raw, _HEADER_BYTES, p)
+        bits, size_x, size_y, *_, pos = _header(head, str(p))
+        raw = _gunzip(raw, pos + size_x * size_y * bits // 8, p)
     return parse_mrpt_gridmap(raw, str(p), occupied_thresh=occupied_thresh, free_thresh=free_thresh)
+
+
+#: More than the largest MRPT header (class name, version, bits, sizes, limits).
+_HEADER_BYTES = 256
+
+
+def _gunzip(data: bytes, size: int, source: Path) -> bytes:
+    """The first ``size`` bytes (or fewer, if the stream ends) that gzip ``data`` inflates to."""
+    inflater = zlib.decompressobj(wbits=16 + zlib.MAX_WBITS)
+    try:
+        out = inflater.decompress(data, size)
+    except zlib.error as exc:
+        raise MapError(f"{source}: broken gzip data: {exc}") from None
+    if len(out) < size and not inflater.eof:
+        raise MapError(f"{source}: broken gzip data: the stream ends early")
+    return out
 
 
 def convert_mrpt(

@@ -104,6 +104,8 @@ def edge_iri(name: str, source: str, behavior: str, target: str, room: str, n: i
 
 def id_of(iri: NamedNode | str, name: str) -> str:
     """The node or object id in one of map ``name``'s node IRIs; :class:`FormatError` otherwise."""
+    if not isinstance(iri, (NamedNode, str)):
+        raise FormatError(f"{iri} is not a node IRI of map {name!r} (expected {map_prefix(name)}<id>)")
     value = iri.value if isinstance(iri, NamedNode) else iri
     prefix = map_prefix(name)
     tail = value[len(prefix):] if value.startswith(prefix) else None

@@ -29,9 +29,10 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from pyoxigraph import Literal, NamedNode, Quad, Store, Triple, parse
+from pyoxigraph import BlankNode, Literal, NamedNode, Quad, Store, Triple, parse
 
 from tsm_kg.errors import FormatError
+from tsm_kg.io.files import MAX_RDF_BYTES, read_bytes
 from tsm_kg.io.rdf import iris
 from tsm_kg.io.rdf import formats
 from tsm_kg.io.rdf.vocab import BEHAVIORS, GRAPH_NS, RDF_TYPE, TSM, XSD_DECIMAL, XSD_DOUBLE, XSD_INTEGER, XSD_STRING
@@ -71,7 +72,7 @@ class _Graph:
     def node(self, subject: Any, prop: NamedNode) -> NamedNode:
         value = self.one(subject, prop)
         if not isinstance(value, NamedNode):
-            raise self.fail(subject, f"{_curie(prop)} must be an IRI, got {_show(value)}")
+            raise self.fail(subject, f"{_curie(prop)} must be an IRI, got {_term_kind(value)} {_show(value)}")
         return value
 
     def string(self, subject: Any, prop: NamedNode, *, optional: bool = False) -> str | None:
@@ -102,8 +103,17 @@ class _Graph:
         except ValueError:
             raise self.fail(subject, f"{_curie(prop)} {value.value!r} is not an integer") from None
 
+    def nodes(self, subject: Any, prop: NamedNode) -> list[NamedNode]:
+        """Every value of ``prop``, each of which must be an IRI (a literal, blank node or quoted triple names the triple)."""
+        values = self.values(subject, prop)
+        for v in values:
+            if not isinstance(v, NamedNode):
+                raise FormatError(f"{self.source}: triple {_show(subject)} {_curie(prop)} {_show(v)}: "
+                                  f"the object must be an IRI, got {_term_kind(v)}")
+        return values
+
     def ordered(self, subject: Any, prop: NamedNode, key: NamedNode = TSM.index) -> list[NamedNode]:
-        items = [v for v in self.values(subject, prop) if isinstance(v, NamedNode)]
+        items = self.nodes(subject, prop)
         keyed = sorted(((self.integer(v, key), v.value, v) for v in items), key=lambda t: t[:2])
         return [v for _, _, v in keyed]
 
@@ -117,9 +127,18 @@ def _curie(term: NamedNode) -> str:
 
 
 def _show(term: Any) -> str:
-    if isinstance(term, NamedNode):
-        return f"<{term.value}>"
-    return str(term)
+    text = f"<{term.value}>" if isinstance(term, NamedNode) else str(term)
+    return text if len(text) <= 120 else text[:117] + "..."
+
+
+def _term_kind(term: Any) -> str:
+    if isinstance(term, Literal):
+        return "a literal"
+    if isinstance(term, BlankNode):
+        return "a blank node"
+    if isinstance(term, Triple):
+        return "a quoted triple"
+    return type(term).__name__
 
 
 # --------------------------------------------------------------------------- entry points
@@ -172,10 +191,7 @@ def read(path: str | os.PathLike[str], name: str | None = None, fmt: str | None 
         if info is None:
             raise FormatError(f"{p}: unknown RDF file extension {p.suffix!r}; expected one of {sorted(formats.suffixes())}")
         fmt = info.name
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise FormatError(f"{p}: cannot read: {exc}") from None
+    data = read_bytes(p, f"{fmt} file", limit=MAX_RDF_BYTES, missing="cannot read: no such file")
     return loads(data, fmt, name, str(p))
 
 
@@ -190,8 +206,9 @@ def _read_map(g: _Graph, m: NamedNode, name: str) -> TsmModel:
     map_file = g.string(m, TSM.mapFile, optional=True)
     prefix = iris.map_prefix(name)
     for prop in (TSM.hasRoom, TSM.hasDoor):
-        for node in g.values(m, prop):
+        for node in g.nodes(m, prop):
             _id(g, node, name)
+    g.nodes(m, TSM.hasEdge)
     room_nodes = g.ordered(m, TSM.hasRoom)
     room_ids = {r: _id(g, r, name) for r in room_nodes}
     objects_of: dict[NamedNode, list[NamedNode]] = defaultdict(list)
