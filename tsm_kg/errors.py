@@ -69,3 +69,7 @@ class ServerError(TsmError):
 
 class PushError(TsmError):
     """A Graph Store request failed: names the URL and the HTTP status (or the network error)."""
+
+
+class OutputError(TsmError):
+    """An output path cannot be written or must not be replaced: names the path and why."""
