@@ -227,8 +227,8 @@ def test_cli_build(small_inputs, tmp_path, monkeypatch, capsys, kit):
     err = capsys.readouterr().err
     assert err.startswith("tsm-kg: error: ") and "none.yaml: build configuration not found" in err
     assert err.count("\n") == 1
-    with pytest.raises(SystemExit):
-        main(["build", str(small_inputs / "rooms.yaml"), "-o", str(out), "--jobs", "0"])
+    assert main(["build", str(small_inputs / "rooms.yaml"), "-o", str(out), "--jobs", "0"]) == 2
+    assert capsys.readouterr().err == "tsm-kg: error: argument --jobs: expected a whole number >= 1, got '0'\n"
     shutil.rmtree(out)
 
 

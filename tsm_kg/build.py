@@ -51,6 +51,9 @@ from tsm_kg.model import CoordinateFrame, TSM, Room, TopoMap
 
 __all__ = ["BuildResult", "build", "RoomJob", "LabelTable"]
 
+#: The files that mark a folder as a build (FORMATS.md 6): only such a folder is replaced without ``force``.
+BUILD_FILES = ("tsm.json", "tsm.ttl", "report.json")
+
 #: The per-room counters FORMATS.md 6 requires, in report order.
 REPORT_KEYS = ("frames", "no_pose", "blurry", "keyframes", "anchor_frames", "garbage_frames", "detections_kept",
                "detections_rejected", "objects_before_merge", "objects")  # fmt: skip
@@ -119,6 +122,7 @@ def build(
     quiet: bool = False,
     word_similarity: Callable[[str, str], float] | None = None,
     door_frames: str = "side",
+    force: bool = False,
 ) -> BuildResult:
     """Build the TSM a configuration describes and write ``tsm.json``, ``tsm.ttl``, ``report.json`` to ``out_dir``.
 
@@ -140,6 +144,9 @@ def build(
     door_frames : {"side", "drop"}
         Exploration mode: whether frames inside a door zone stay with the
         room of their side of the door line or are left out.
+    force : bool
+        Replace ``out_dir`` even if it is a regular file or a folder that
+        holds none of :data:`BUILD_FILES`.
 
     Returns
     -------
@@ -150,17 +157,22 @@ def build(
     ConfigError
         The configuration is invalid, names a room the topology lacks, or a
         detector that does not exist.
+    OutputError
+        ``out_dir`` cannot be written (checked before any work) or must not
+        be replaced without ``force``.
     TsmError
         Any input error of the stages (annotation, map, sequence, log); the
         earlier ``out_dir`` is left untouched.
     """
     from tsm_kg.io import config as config_io
+    from tsm_kg.io.atomic import check_output
 
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ConfigError(f"jobs must be a whole number >= 1, got {jobs!r}")
     stages: dict[str, float] = {}
     notes: list[str] = []
     out = Path(out_dir)
+    check_output(out, "folder", force=force, ours=BUILD_FILES)  # before the work, not after it
     progress = not quiet
 
     t0 = time.perf_counter()
@@ -248,7 +260,7 @@ def build(
     report: dict[str, Any] = {"rooms": report_rooms, "stages": {}}
     if split_info is not None:
         report["split"] = split_info
-    files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails)
+    files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails, force=force)
     return BuildResult(out, tsm, report, files, notes)
 
 
@@ -486,14 +498,14 @@ def _label_rooms(tsm: TSM, grid: Any, notes: list[str]) -> TSM:
 
 
 def _write(tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path, t0: float, *,
-           grid: Any = None, thumbnails: dict[str, Any] | None = None) -> dict[str, Path]:
+           grid: Any = None, thumbnails: dict[str, Any] | None = None, force: bool = False) -> dict[str, Path]:
     from tsm_kg.io import tsmjson
     from tsm_kg.io.atomic import atomic_dir
     from tsm_kg.io.rdf.emit import serialize
     from tsm_kg.viz.html import write_html
     from tsm_kg.viz.pictures import write_pictures, write_thumbnails
 
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, force=force, ours=BUILD_FILES) as tmp:
         (tmp / "tsm.json").write_text(tsmjson.dumps(tsm), encoding="utf-8")
         (tmp / "tsm.ttl").write_bytes(serialize(tsm, "ttl"))
         # The pictures go into the same temporary folder, so they appear with the TSM or not at all.

@@ -125,23 +125,28 @@ def build_demo(
 
 
 def run_demo(out_dir: str | os.PathLike[str] = "demo-out", *, cache: str | os.PathLike[str] | None = None,
-             progress: bool = True, mode: str = "exploration", jobs: int | None = None) -> DemoResult:
+             progress: bool = True, mode: str = "exploration", jobs: int | None = None,
+             force: bool = False) -> DemoResult:
     """Build, evaluate and question the demo house; the build folder is ``out_dir``.
 
     ``mode`` is that of :func:`build_demo`: ``"exploration"``
     (one video split by its log), ``"rooms"`` (one sequence per room) or
     ``"auto"`` (no annotation at all: automatic topology, rooms labelled
-    from their objects).
+    from their objects). ``force`` is that of :func:`tsm_kg.build.build`; the
+    output is checked before the inputs are generated.
     """
     from tsm_kg.api import KnowledgeMap
+    from tsm_kg.build import BUILD_FILES
     from tsm_kg.evaluate import evaluate_dir, summary_lines
+    from tsm_kg.io.atomic import check_output
     from tsm_kg.sim import demo as sim_demo
     from tsm_kg.sim.write import FILES
     from tsm_kg.topology.routes import route
 
     out = Path(out_dir).resolve()
+    check_output(out, "folder", force=force, ours=BUILD_FILES)
     root = Path(cache) if cache is not None else sim_demo.default_cache()
-    built = build_demo(out, mode=mode, cache=root, jobs=jobs, quiet=not progress)
+    built = build_demo(out, mode=mode, cache=root, jobs=jobs, quiet=not progress, force=force)
     inputs = sim_demo.demo_dir(root)
     tsm = built.tsm
     result = DemoResult(out_dir=out, inputs=inputs, tsm=tsm)

@@ -20,8 +20,8 @@ def test_sim_writes_the_house(tmp_path, capsys):
 def test_sim_bad_noise_is_one_line_exit_2(tmp_path, capsys):
     assert main(["sim", str(tmp_path / "h"), "--noise", "2"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("tsm-kg: error: noise 2.0 must be a probability in [0, 1]")
-    assert not (tmp_path / "h" / "map.yaml").exists()
+    assert err == "tsm-kg: error: argument --noise: expected a finite number >= 0 and <= 1, got '2'\n"
+    assert not (tmp_path / "h").exists()
 
 
 def test_mrpt2map(tmp_path, capsys):

@@ -90,13 +90,12 @@ def test_plot_without_map_field_is_an_error(hub: Path, capsys: pytest.CaptureFix
 
 
 def test_topology_argument_errors(hub: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(["topology", "-o", str(hub / "t.json")])
-    assert exc.value.code == 2
-    assert "give either TOPOLOGY.yaml or --auto MAP.yaml" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["topology", str(hub / "hub_topology.yaml"), "-o", str(hub / "t.json"), "--robot-radius", "-1"])
-    assert "expected a finite radius >= 0" in capsys.readouterr().err
+    assert main(["topology", "-o", str(hub / "t.json")]) == 2
+    assert capsys.readouterr().err == "tsm-kg: error: give either TOPOLOGY.yaml or --auto MAP.yaml\n"
+    assert main(["topology", str(hub / "hub_topology.yaml"), "-o", str(hub / "t.json"), "--robot-radius", "-1"]) == 2
+    assert capsys.readouterr().err == ("tsm-kg: error: argument --robot-radius: expected a finite number >= 0 and "
+                                       "<= 1000 (metres), got '-1'\n")
+    assert not (hub / "t.json").exists()
 
 
 def test_robot_radius_option(hub: Path, capsys: pytest.CaptureFixture[str]) -> None:

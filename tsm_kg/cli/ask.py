@@ -49,7 +49,9 @@ def history_path() -> Path:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from tsm_kg.cli.args import Parser
+
+    parser = Parser(
         prog=PROG,
         description="Answer questions in plain words about a Topological Scene Map.",
         epilog='Example: tsm-ask --here living_room_1 "how do I get to bedroom 2" "what is on the table"',
@@ -156,7 +158,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``tsm-ask``: parse the options, answer the questions, return the exit status."""
     from tsm_kg.cli import run
 
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # a bad option (one line printed) or --help
+        return exc.code if isinstance(exc.code, int) else 0
     return run(lambda: _answer_all(args), PROG)
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from tsm_kg.cli.args import add_force, number
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -17,28 +19,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("config", type=Path, metavar="CONFIG", help="build configuration YAML")
     p.add_argument("-o", "--out", type=Path, required=True, metavar="OUT", help="output folder")
-    p.add_argument("--jobs", type=_positive, default=None, metavar="N",
+    p.add_argument("--jobs", type=number(int, minimum=1), default=None, metavar="N",
                    help="rooms processed at once (default: the number of cores)")
     p.add_argument("--drop-door-frames", action="store_true",
                    help="exploration mode: leave frames inside door zones out of every room")
     p.add_argument("--quiet", action="store_true", help="no progress bars; print only the output folder")
+    add_force(p)
     p.set_defaults(func=_build)
-
-
-def _positive(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
-    return n
 
 
 def _build(args: argparse.Namespace) -> int:
     from tsm_kg.build import build
 
     result = build(args.config, args.out, jobs=args.jobs, quiet=args.quiet,
-                   door_frames="drop" if args.drop_door_frames else "side")
+                   door_frames="drop" if args.drop_door_frames else "side", force=args.force)
     print(result.out_dir if args.quiet else result.format())
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from tsm_kg.cli.args import add_force, number
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="build, draw and question the embedded demo house",
@@ -16,13 +18,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=("exploration", "rooms", "auto"), default="exploration",
                    help="exploration: one video split at the doors (default); rooms: one sequence per room; "
                         "auto: no annotation at all (automatic topology and room labels)")
-    p.add_argument("--jobs", type=int, default=None, help="rooms built in parallel (default: the cores)")
+    p.add_argument("--jobs", type=number(int, minimum=1), default=None, metavar="N",
+                   help="rooms built in parallel (default: the cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_force(p)
     p.set_defaults(func=_demo)
 
 
 def _demo(args: argparse.Namespace) -> int:
     from tsm_kg.demo import run_demo
 
-    print(run_demo(args.out, cache=args.cache, progress=not args.quiet, mode=args.mode, jobs=args.jobs).format())
+    print(run_demo(args.out, cache=args.cache, progress=not args.quiet, mode=args.mode, jobs=args.jobs,
+                   force=args.force).format())
     return 0

@@ -23,15 +23,9 @@ import argparse
 import json
 from pathlib import Path
 
+from tsm_kg.cli.args import number
 
-def _metres(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected metres, got {text!r}") from None
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite distance > 0, got {text!r}")
-    return value
+_metres = number(float, minimum=0.0, strict=True, unit="metres")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

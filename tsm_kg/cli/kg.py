@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from tsm_kg.cli.args import add_force
 from tsm_kg.io.rdf.formats import EXPORT_FORMATS
 
 
@@ -24,6 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--format", default="ttl", choices=[f.name for f in EXPORT_FORMATS], help="RDF format (default ttl)")
     p.add_argument("--inferred", action="store_true", help="add the triples the reasoning rules infer")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    add_force(p, "the --oxigraph folder")
     p.set_defaults(func=_export)
 
     p = subparsers.add_parser(
@@ -39,12 +41,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from tsm_kg.io.atomic import check_output
     from tsm_kg.io.tsmfile import read_tsm
     from tsm_kg.kg import export
 
+    if args.oxigraph is not None:
+        check_output(args.oxigraph, "folder", force=True)  # where it can be written; the store checks come next
+    elif args.output != "-":
+        check_output(args.output, "file")
     tsms = [read_tsm(p) for p in args.paths]
     if args.oxigraph is not None:
-        report = export.export_oxigraph(tsms, args.oxigraph, sources=args.paths)
+        report = export.export_oxigraph(tsms, args.oxigraph, sources=args.paths, force=args.force)
     elif args.output == "-":
         data, report = export.render(tsms, args.format, inferred=args.inferred, sources=args.paths)
         sys.stdout.buffer.write(data)

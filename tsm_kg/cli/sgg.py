@@ -25,15 +25,10 @@ import argparse
 import json
 from pathlib import Path
 
+from tsm_kg.cli.args import number
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
+_positive = number(int, minimum=1)
+_seed = number(int, minimum=0)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = s.add_parser("synth", help="write a generated VG-format data set (shapes on/under/near shapes)")
     g.add_argument("out", type=Path, metavar="OUT")
     g.add_argument("--images", type=_positive, default=200, metavar="N", help="number of images (default 200)")
-    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--seed", type=_seed, default=0)
     g.set_defaults(func=_synth)
 
     t = s.add_parser("train", help="train (or --resume) a model; writes a checkpoint")
@@ -55,8 +50,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--resume", action="store_true", help="continue from CKPT (weights, optimizer, step)")
     t.add_argument("--size", choices=("tiny", "full"), default="tiny", help="model size for a new model (default tiny)")
     t.add_argument("--batch", type=_positive, default=4, metavar="B", help="images per step (default 4)")
-    t.add_argument("--lr", type=float, default=2e-3, help="Adam learning rate (default 0.002)")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--lr", type=number(float, minimum=0.0, strict=True), default=2e-3,
+                   help="Adam learning rate (default 0.002)")
+    t.add_argument("--seed", type=_seed, default=0)
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_train)
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from tsm_kg.cli.args import add_force, number
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -12,12 +14,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="write a synthetic house: map.yaml/pgm, topology.yaml, truth.json",
         description="Write a seeded synthetic house (the paper's eight-room demo house by default) as "
         "a ROS map, a topology annotation without door rooms (topology.yaml), one with them "
-        "(topology_rooms.yaml) and its ground truth (truth.json).",
+        "(topology_rooms.yaml) and its ground truth (truth.json). OUT is written as a whole, atomically: "
+        "an earlier house folder there is replaced.",
     )
     p.add_argument("out", type=Path, help="output folder")
     p.add_argument("--layout", choices=("demo", "office"), default="demo", help="floor plan (default: demo)")
-    p.add_argument("--noise", type=float, default=0.0, help="sensor noise level of the grid (default 0: off)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    p.add_argument("--noise", type=number(float, minimum=0.0, maximum=1.0), default=0.0,
+                   help="sensor noise level of the grid, a probability (default 0: off)")
+    p.add_argument("--seed", type=number(int, minimum=0), default=0, help="seed of the noise (default 0)")
+    add_force(p)
     p.set_defaults(func=_sim)
 
     m = sub.add_parser(
@@ -28,23 +33,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     m.add_argument("gridmap", type=Path, help="MRPT .gridmap or .gridmap.gz")
     m.add_argument("-o", "--out", type=Path, required=True, help="map YAML to write (the PGM goes beside it)")
-    m.add_argument("--occupied-thresh", type=float, default=0.65, help="default 0.65")
-    m.add_argument("--free-thresh", type=float, default=0.196, help="default 0.196")
+    m.add_argument("--occupied-thresh", type=number(float, minimum=0.0, maximum=1.0), default=0.65, help="default 0.65")
+    m.add_argument("--free-thresh", type=number(float, minimum=0.0, maximum=1.0), default=0.196, help="default 0.196")
     m.set_defaults(func=_mrpt2map)
 
 
 def _sim(args: argparse.Namespace) -> int:
     from tsm_kg.sim.layouts import LAYOUTS
-    from tsm_kg.sim.write import write_house
+    from tsm_kg.sim.write import write_house_dir
 
-    for role, path in write_house(LAYOUTS[args.layout](), args.out, noise=args.noise, seed=args.seed).items():
+    for role, path in write_house_dir(LAYOUTS[args.layout](), args.out, noise=args.noise, seed=args.seed,
+                                      force=args.force).items():
         print(f"{role}: {path}")
     return 0
 
 
 def _mrpt2map(args: argparse.Namespace) -> int:
+    from tsm_kg.io.atomic import check_output
     from tsm_kg.io.mrpt import convert_mrpt
 
+    check_output(args.out, "file")
     grid = convert_mrpt(args.gridmap, args.out, occupied_thresh=args.occupied_thresh, free_thresh=args.free_thresh)
     print(f"{args.out}: {grid.width}x{grid.height} cells at {grid.resolution} m, origin {list(grid.origin)}")
     return 0

@@ -24,15 +24,10 @@ import argparse
 import json
 from pathlib import Path
 
+from tsm_kg.cli.args import number
 
-def _radius(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected metres, got {text!r}") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite radius >= 0, got {text!r}")
-    return value
+#: A robot radius in metres, as the build configuration bounds it (docs/limits.md).
+_radius = number(float, minimum=0.0, maximum=1e3, unit="metres")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -79,10 +74,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _topology(args: argparse.Namespace) -> int:
+    from tsm_kg.io.atomic import check_output
+
     if (args.topology is None) == (args.auto is None):
         args.parser.error("give either TOPOLOGY.yaml or --auto MAP.yaml")
     if args.seal and args.auto is None:
         args.parser.error("--seal applies to --auto")
+    check_output(args.out, "file")
     if args.auto is not None:
         if args.robot_radius:
             args.parser.error("--robot-radius applies to building a map, not to --auto")
@@ -113,8 +111,10 @@ def _route(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
+    from tsm_kg.io.atomic import check_output
     from tsm_kg.viz.mapplot import plot_tsm_file
 
+    check_output(args.out, "file")
     plot_tsm_file(args.tsm, args.out, title=args.title, objects=args.objects)
     print(f"wrote {args.out}")
     return 0

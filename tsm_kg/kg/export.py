@@ -4,9 +4,10 @@
 (Turtle, N-Triples, JSON-LD, TriG, N-Quads), atomically. :func:`export_oxigraph`
 puts each map's asserted and inferred named graphs (and the ontology, in its
 own graph ``https://w3id.org/tsm-kg/ontology``) into an on-disk pyoxigraph
-store: a new folder is built aside and moved into place only when complete;
-an existing store keeps its other maps and gets these ones replaced, so many
-buildings live in one store and one query can span them.
+store: a new folder is built aside, with the other maps of an existing store
+copied in, and swapped into place only when complete, so many buildings live
+in one store, one query can span them, and a kill never leaves a store half
+replaced.
 """
 
 from __future__ import annotations
@@ -88,38 +89,61 @@ def export_file(tsms: Sequence[TSM], output: str | os.PathLike[str], fmt: str, *
 
 
 def export_oxigraph(tsms: Sequence[TSM], directory: str | os.PathLike[str], *,
-                    sources: Sequence[str] | None = None) -> ExportReport:
-    """Put ``tsms`` (asserted + inferred graphs) and the ontology into an on-disk store."""
+                    sources: Sequence[str] | None = None, force: bool = False) -> ExportReport:
+    """Put ``tsms`` (asserted + inferred graphs) and the ontology into an on-disk store.
+
+    The new store is built in a folder beside ``directory``: the graphs of an
+    existing store there are copied in, less those of the maps being
+    replaced and the ontology's, then the new maps are added, and the two
+    folders swap places (:func:`tsm_kg.io.atomic.atomic_dir`). A kill at any
+    moment leaves the old store whole or the new one complete.
+
+    Raises
+    ------
+    FormatError
+        Two maps share a name, or ``directory`` is a non-empty folder that is
+        not an Oxigraph store, or a regular file (without ``force``).
+    OutputError
+        ``directory`` cannot be written.
+    """
     target = Path(directory)
     tsms = _checked(tsms, sources)
-    if target.exists() and not target.is_dir():
-        raise FormatError(f"{target}: exists and is not a folder")
-    if target.is_dir() and any(target.iterdir()):
-        if not (target / "CURRENT").is_file():
-            raise FormatError(f"{target}: folder is not empty and is not an Oxigraph store")
-        counts = _fill(target, tsms)
-    else:
-        with atomic_dir(target) as tmp:
-            counts = _fill(tmp, tsms)
+    previous = None
+    if os.path.lexists(target) and not target.is_dir():
+        if not force:
+            raise FormatError(f"{target}: exists and is not a folder (use --force to replace it)")
+    elif target.is_dir() and any(target.iterdir()):
+        if (target / "CURRENT").is_file():
+            previous = target
+        elif not force:
+            raise FormatError(f"{target}: folder is not empty and is not an Oxigraph store (use --force to replace it)")
+    with atomic_dir(target, force=True) as tmp:
+        counts = _fill(tmp, tsms, previous)
     return ExportReport(str(target), "oxigraph", counts)
 
 
-def _fill(folder: Path, tsms: list[TSM]) -> dict[str, dict[str, int]]:
-    from pyoxigraph import parse
+def _fill(folder: Path, tsms: list[TSM], previous: Path | None) -> dict[str, dict[str, int]]:
+    from pyoxigraph import Store, parse
 
     from tsm_kg.io.rdf import iris
     from tsm_kg.kg.store import TsmStore
     from tsm_kg.resources import data_file
 
+    graph = NamedNode(ONTOLOGY_GRAPH)
     store = TsmStore(folder)
+    if previous is not None:
+        replaced = {graph} | {g for t in tsms for g in (iris.graph_iri(t.name), iris.inferred_graph_iri(t.name))}
+        try:
+            old = Store.read_only(str(previous))
+        except OSError as exc:
+            raise FormatError(f"{previous}: cannot open the Oxigraph store: {' '.join(str(exc).split())}") from None
+        store.store.bulk_extend(q for q in old.quads_for_pattern(None, None, None) if q.graph_name not in replaced)
+        del old
     counts: dict[str, dict[str, int]] = {}
     for tsm in tsms:
         inference = store.add(tsm)
         asserted = sum(1 for _ in store.store.quads_for_pattern(None, None, None, iris.graph_iri(tsm.name)))
         counts[tsm.name] = {"asserted": asserted, "inferred": len(inference.quads) if inference else 0}
-    graph = NamedNode(ONTOLOGY_GRAPH)
-    if store.store.contains_named_graph(graph):
-        store.store.remove_graph(graph)
     onto = parse(path=str(data_file("ontology", "tsm.ttl")))
     store.store.extend([Quad(q.subject, q.predicate, q.object, graph) for q in onto])
     store.flush()

@@ -8,7 +8,9 @@
     out/topology_rooms.yaml         the same with every door's rooms given
     out/truth.json                  the ground truth (docs/sim.md)
 
-Same house, ``noise`` and ``seed`` give identical bytes.
+Same house, ``noise`` and ``seed`` give identical bytes. :func:`write_house_dir`
+(what ``tsm-kg sim`` calls) writes the same files into a fresh folder that
+replaces ``out`` as a whole, so a kill never leaves a half-written house.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import json
 import os
 from pathlib import Path
 
-from tsm_kg.io.atomic import atomic_write
+from tsm_kg.io.atomic import atomic_dir, atomic_write
 from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 from tsm_kg.sim.house import House, rasterise
 from tsm_kg.sim.truth import truth_dict
@@ -77,3 +79,17 @@ def write_house(house: House, out_dir: str | os.PathLike[str], *, noise: float =
     annotation.write(annotation_of(house, with_rooms=True), paths["topology_rooms"])
     atomic_write(paths["truth"], truth_json(house))
     return paths
+
+
+def write_house_dir(house: House, out_dir: str | os.PathLike[str], *, noise: float = 0.0, seed: int = 0,
+                    force: bool = False) -> dict[str, Path]:
+    """:func:`write_house` into a new folder that replaces ``out_dir`` whole, atomically.
+
+    An earlier house folder there (one holding ``truth.json`` or ``map.yaml``) is
+    replaced with everything in it; a regular file, or a folder of other
+    files, only with ``force`` (:func:`tsm_kg.io.atomic.check_output`).
+    """
+    out = Path(out_dir)
+    with atomic_dir(out, force=force, ours=(FILES["truth"], FILES["map"])) as tmp:
+        write_house(house, tmp, noise=noise, seed=seed)
+    return {role: out / name for role, name in FILES.items()}
