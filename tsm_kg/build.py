@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -401,7 +402,14 @@ def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
     # runs in a process that has decoded images or run a model before). Workers import the
     # pipeline once each; jobs and the word-similarity table travel pickled either way.
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=n, mp_context=context, initializer=_worker_init) as pool:
+    # When a build is stopped (SIGTERM, kill -9) the resource tracker frees the pool's semaphores
+    # and says so with a UserWarning on stderr, after our own line; it takes its -W options from
+    # sys.warnoptions when it starts, so this keeps that noise off the user's terminal.
+    quiet_tracker = "ignore:resource_tracker:UserWarning"
+    if quiet_tracker not in sys.warnoptions:
+        sys.warnoptions.append(quiet_tracker)
+    with ProcessPoolExecutor(max_workers=n, mp_context=context, initializer=_worker_init,
+                             initargs=(os.getpid(),)) as pool:
         # start the workers before this stage's progress bar exists
         pool.submit(os.getpid).result()
         sim = similarity()
@@ -412,14 +420,43 @@ def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
                     results[futures[future]] = future.result()
                     bar.update(1)
             except BaseException:
+                # an error, Ctrl-C or SIGTERM: stop the rooms still running now, not after they finish
                 for future in futures:
                     future.cancel()
+                _stop_workers(pool)
                 raise
     return results
 
 
-def _worker_init() -> None:
-    """One thread per worker for the numeric libraries: the workers already use the cores."""
+def _stop_workers(pool: Any) -> None:
+    terminate = getattr(pool, "terminate_workers", None)  # Python 3.14
+    if terminate is not None:
+        terminate()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            process.terminate()
+        except (OSError, ValueError, AttributeError):
+            pass
+
+
+def _die_with_parent(parent: int | None) -> None:
+    """Have the kernel kill this worker when its parent dies (``kill -9`` of a build included), on Linux."""
+    import signal
+
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # not Linux: workers end when their pipe to the parent closes
+        return
+    if parent is not None and os.getppid() != parent:
+        os._exit(1)  # the parent was gone before the signal was armed
+
+
+def _worker_init(parent: int | None = None) -> None:
+    """A worker that dies with its parent; one thread for the numeric libraries (the workers already use the cores)."""
+    _die_with_parent(parent)
     for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ.setdefault(name, "1")
     os.environ.setdefault("TOKENIZERS_PARALLELISM", "false")
