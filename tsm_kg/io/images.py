@@ -7,6 +7,7 @@ failing.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -24,13 +25,45 @@ def cv2_module():
     return cv2
 
 
+#: Most pixels a frame may declare (checked in the file's header before decoding): 64 Mpixels, 8K
+#: video is 33. A frame past it decodes as None, skipped and counted as a corrupt frame.
+MAX_FRAME_PIXELS = 64_000_000
+
+
 def read_bytes(path: Path) -> bytes | None:
-    """The file's bytes, None if it does not exist."""
-    try:
-        with open(path, "rb") as handle:
-            return handle.read()
-    except FileNotFoundError:
+    """The file's bytes, None if it does not exist; a FIFO, a device or a file above 256 MiB is an error."""
+    from tsm_kg.errors import SequenceError
+    from tsm_kg.io.files import MAX_IMAGE_BYTES
+    from tsm_kg.io.files import read_bytes as read_file
+
+    if not os.path.lexists(path):
         return None
+    return read_file(path, "image", limit=MAX_IMAGE_BYTES, error=SequenceError)
+
+
+def declared_size(data: bytes) -> tuple[int, int] | None:
+    """(width, height) a PNG or JPEG declares in its header, None for other or broken data.
+
+    >>> import struct
+    >>> declared_size(b"\\x89PNG\\r\\n\\x1a\\n" + struct.pack(">I4sII", 13, b"IHDR", 12000, 9000))
+    (12000, 9000)
+    """
+    if data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR" and len(data) >= 24:
+        return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+    if data[:2] == b"\xff\xd8":
+        pos = 2
+        while pos + 9 <= len(data) and pos < (1 << 20):
+            if data[pos] != 0xFF:
+                return None
+            marker = data[pos + 1]
+            if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:
+                pos += 2
+                continue
+            length = int.from_bytes(data[pos + 2:pos + 4], "big")
+            if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # a start-of-frame segment
+                return int.from_bytes(data[pos + 7:pos + 9], "big"), int.from_bytes(data[pos + 5:pos + 7], "big")
+            pos += 2 + length
+    return None
 
 
 def jpeg_complete(data: bytes) -> bool:
@@ -42,7 +75,10 @@ def jpeg_complete(data: bytes) -> bool:
 
 
 def decode(data: bytes, flags: int) -> np.ndarray | None:
-    """cv2.imdecode, None where OpenCV cannot decode."""
+    """cv2.imdecode, None where OpenCV cannot decode or the image declares more than :data:`MAX_FRAME_PIXELS`."""
+    size = declared_size(data)
+    if size is not None and size[0] * size[1] > MAX_FRAME_PIXELS:
+        return None
     cv2 = cv2_module()
     try:
         img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), flags)

@@ -48,6 +48,8 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.errors import SequenceError
+from tsm_kg.io.files import MAX_COORDINATE, read_text
+from tsm_kg.io.files import read_bytes as read_file_bytes
 from tsm_kg.io.images import DEPTH_SCALE, cv2_module, decode_color, decode_depth, decode_ids, read_bytes, resize_nearest
 from tsm_kg.model.frame import Frame
 
@@ -109,6 +111,10 @@ class SequenceStats:
 # --------------------------------------------------------------------------- text files
 
 
+#: The most bytes of a 4x4 matrix file (16 numbers; ScanNet's scene .txt with its axisAlignment line is ~1 KB).
+_MATRIX_BYTES = 1 << 20
+
+
 def _numbers(path: Path, text: str) -> list[float]:
     try:
         return [float(tok) for tok in text.split()]
@@ -129,12 +135,8 @@ def read_matrix4(path: str | os.PathLike[str]) -> np.ndarray:
         If the file is missing or does not hold exactly 16 numbers.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        raise SequenceError(f"{path}: file not found") from None
-    except OSError as exc:
-        raise SequenceError(f"{path}: cannot read ({exc.strerror})") from None
+    data = read_file_bytes(path, "matrix file", limit=_MATRIX_BYTES, error=SequenceError, missing="file not found")
+    text = data.decode("utf-8", errors="replace")
     for line in text.splitlines():
         if "=" in line and line.split("=", 1)[0].strip() == "axisAlignment":
             text = line.split("=", 1)[1]
@@ -142,7 +144,13 @@ def read_matrix4(path: str | os.PathLike[str]) -> np.ndarray:
     values = _numbers(path, text)
     if len(values) != 16:
         raise SequenceError(f"{path}: expected 16 numbers of a 4x4 matrix, found {len(values)}")
-    return np.array(values, dtype=np.float64).reshape(4, 4)
+    M = np.array(values, dtype=np.float64).reshape(4, 4)
+    big = np.isfinite(M) & (np.abs(M) > MAX_COORDINATE)
+    if big.any():
+        # finite but absurd: products of such entries overflow in every later stage
+        r, c = np.argwhere(big)[0]
+        raise SequenceError(f"{path}: row {r}, column {c}: {float(M[r, c])!r} is beyond the limit of {MAX_COORDINATE:g}")
+    return M
 
 
 def _read_intrinsics(path: Path) -> np.ndarray:
@@ -167,10 +175,7 @@ def read_labels_tsv(path: str | os.PathLike[str]) -> dict[int, str]:
         If a required column is missing or an id is not an integer.
     """
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise SequenceError(f"{path}: cannot read ({exc.strerror})") from None
+    lines = read_text(path, "labels.tsv", error=SequenceError, missing="file not found").splitlines()
     if not lines:
         raise SequenceError(f"{path}: empty file, expected a header with 'id' and 'category'")
     header = [h.strip() for h in lines[0].split("\t")]
@@ -196,10 +201,7 @@ def read_labels_tsv(path: str | os.PathLike[str]) -> dict[int, str]:
 def read_timestamps(path: str | os.PathLike[str]) -> list[float]:
     """One float per line (FORMATS section 3), blank lines ignored."""
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise SequenceError(f"{path}: cannot read ({exc.strerror})") from None
+    lines = read_text(path, "timestamps file", error=SequenceError, missing="file not found").splitlines()
     out = []
     for n, line in enumerate(lines, start=1):
         if line.strip():

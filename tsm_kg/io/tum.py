@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.errors import SequenceError
+from tsm_kg.io.files import read_text
 from tsm_kg.io.images import decode_color, decode_depth, read_bytes
 from tsm_kg.io.scannet import SequenceStats, SequenceWarning
 from tsm_kg.model.frame import Frame, intrinsics
@@ -63,10 +64,7 @@ def read_tum_list(path: str | os.PathLike[str], min_fields: int) -> list[tuple[f
         after the timestamp, or a timestamp is not a number.
     """
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except FileNotFoundError:
-        raise SequenceError(f"{path}: file not found") from None
+    lines = read_text(path, "TUM list file", error=SequenceError, missing="file not found").splitlines()
     out = []
     for n, line in enumerate(lines, start=1):
         line = line.strip()
