@@ -163,8 +163,9 @@ def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         evaluate_dir(out, truth)
     assert main(["evaluate", str(out), "--truth", str(tmp_path / "missing.json")]) == 2
     assert "report.json: not valid JSON" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["evaluate", str(out), "--truth", str(truth), "--radius", "-1"])
+    assert main(["evaluate", str(out), "--truth", str(truth), "--radius", "-1"]) == 2
+    assert capsys.readouterr().err == ("tsm-kg: error: argument --radius: expected a finite number > 0 (metres), "
+                                       "got '-1'\n")
 
 
 def test_demo_ground_truth_scores_perfectly() -> None:

@@ -91,6 +91,6 @@ def test_cli_auto_seal_on_a_noisy_map_keeps_every_room(tmp_path, capsys):
     out = tmp_path / "auto" / "tsm.json"
     assert main(["topology", str(topo), "-o", str(out), "--quiet"]) == 0
     assert len(tsmjson.read(out).rooms) == 8
-    with pytest.raises(SystemExit):
-        main(["topology", str(topo), "--seal", "-o", str(out)])
     capsys.readouterr()
+    assert main(["topology", str(topo), "--seal", "-o", str(out)]) == 2
+    assert capsys.readouterr().err == "tsm-kg: error: --seal applies to --auto\n"

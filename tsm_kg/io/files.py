@@ -40,15 +40,19 @@ from typing import IO, Any
 
 from tsm_kg.errors import FormatError
 
-__all__ = ["MAX_TEXT_BYTES", "MAX_YAML_BYTES", "MAX_JSON_BYTES", "MAX_RDF_BYTES", "MAX_IMAGE_BYTES", "MAX_DEPTH",
+__all__ = ["MAX_TEXT_BYTES", "MAX_YAML_BYTES", "MAX_YAML_TOKENS", "MAX_JSON_BYTES", "MAX_RDF_BYTES", "MAX_IMAGE_BYTES", "MAX_DEPTH",
            "MAX_YAML_NODES", "MAX_COORDINATE", "open_regular", "read_bytes", "read_text", "read_json", "read_yaml",
            "loads_json", "loads_yaml", "check_depth", "human_bytes"]
 
 #: Text inputs read whole: exploration logs, labels.tsv, timestamps, matrices (64 MiB).
 MAX_TEXT_BYTES = 64 << 20
-#: YAML inputs (map YAML, topology annotation, build configuration): PyYAML is pure Python, about
-#: 100x the file in memory, so 8 MiB (an annotation of 1,000 rooms is about 100 KB).
-MAX_YAML_BYTES = 8 << 20
+#: YAML inputs (map YAML, topology annotation, build configuration): 4 MiB (an annotation of 1,000
+#: rooms is about 100 KB).
+MAX_YAML_BYTES = 4 << 20
+#: Most YAML tokens (counted before parsing, as separators: commas, newlines, dashes, colons,
+#: brackets): YAML parsing costs about 20 us a node with libyaml and 240 us in pure Python, so
+#: this bounds the time of a read to a few seconds.
+MAX_YAML_TOKENS = 250_000
 #: JSON inputs (tsm.json, truth.json, report.json): 128 MiB.
 MAX_JSON_BYTES = 128 << 20
 #: RDF inputs (tsm.ttl and the other export formats): 128 MiB.
@@ -205,16 +209,32 @@ def read_json(path: str | os.PathLike[str], what: str, *, limit: int = MAX_JSON_
 
 
 def loads_yaml(text: str, source: str, error: type[FormatError] = FormatError) -> Any:
-    """Parse YAML safely: ``yaml.safe_load`` with a bound on depth and on the nodes aliases expand to."""
+    """Parse YAML safely: ``yaml.safe_load`` with bounds on tokens, depth and the nodes aliases expand to.
+
+    libyaml's loader is used where PyYAML has it (ten times faster; it stops
+    at 1,000 levels by itself); the pure-Python one otherwise, after a scan
+    that refuses more than :data:`MAX_DEPTH` open brackets (its flow parser
+    is quadratic in depth).
+    """
     import yaml
 
-    loader = yaml.SafeLoader(text)
+    tokens = sum(text.count(c) for c in ",\n-:[{")
+    if tokens > MAX_YAML_TOKENS:
+        raise error(f"{source}: YAML of about {tokens:,} items is larger than the limit of {MAX_YAML_TOKENS:,} "
+                    "(docs/limits.md)")
+    cls = getattr(yaml, "CSafeLoader", None)
+    if cls is None:
+        _check_brackets(text, source, error)
+        cls = yaml.SafeLoader
+    loader = cls(text)
     try:
         try:
             node = loader.get_single_node()
         except RecursionError:
             raise error(f"{source}: YAML nested deeper than {MAX_DEPTH} levels") from None
         except yaml.YAMLError as exc:
+            if "maximum nesting depth" in str(exc):
+                raise error(f"{source}: YAML nested deeper than {MAX_DEPTH} levels") from None
             raise error(f"{source}: not valid YAML: {' '.join(str(exc).split())}") from None
         if node is None:
             return None
@@ -228,7 +248,21 @@ def loads_yaml(text: str, source: str, error: type[FormatError] = FormatError) -
         except (ValueError, OverflowError) as exc:  # a timestamp or number that does not exist
             raise error(f"{source}: not valid YAML: {' '.join(str(exc).split())}") from None
     finally:
-        loader.dispose()
+        dispose = getattr(loader, "dispose", None)
+        if dispose is not None:
+            dispose()
+
+
+def _check_brackets(text: str, source: str, error: type[FormatError]) -> None:
+    """Refuse more than :data:`MAX_DEPTH` unclosed ``[`` or ``{`` at any point (quotes not parsed: conservative)."""
+    import numpy as np
+
+    data = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
+    step = np.zeros(256, dtype=np.int8)
+    step[ord("[")] = step[ord("{")] = 1
+    step[ord("]")] = step[ord("}")] = -1
+    if data.size and int(np.cumsum(step[data], dtype=np.int64).max()) > MAX_DEPTH:
+        raise error(f"{source}: YAML nested deeper than {MAX_DEPTH} levels")
 
 
 def _check_yaml_nodes(root: Any, source: str, error: type[FormatError]) -> None:
@@ -253,8 +287,10 @@ def _check_yaml_nodes(root: Any, source: str, error: type[FormatError]) -> None:
             on_path.discard(key)
             kids = _yaml_children(node, yaml)
             size[key] = 1 + sum(size[id(k)] for k in kids)
-            depth_of[key] = 1 + max((depth_of[id(k)] for k in kids), default=0)
-            if depth_of[key] > MAX_DEPTH + 1:
+            # containers count, as in check_depth: a scalar is depth 0
+            is_container = isinstance(node, (yaml.SequenceNode, yaml.MappingNode))
+            depth_of[key] = int(is_container) + max((depth_of[id(k)] for k in kids), default=0)
+            if depth_of[key] > MAX_DEPTH:
                 raise error(f"{source}: YAML nested deeper than {MAX_DEPTH} levels")
             if size[key] > MAX_YAML_NODES:
                 raise error(f"{source}: YAML expands to more than {MAX_YAML_NODES:,} nodes (aliases?)")
