@@ -204,8 +204,8 @@ def check_output(path: str | os.PathLike[str], kind: str = "file", *, force: boo
         raise OutputError(f"{path!r}: a path cannot hold a NUL byte")
     try:
         st = os.lstat(p)
-    except FileNotFoundError:
-        st = None
+    except (FileNotFoundError, NotADirectoryError):
+        st = None  # the parent check below names what is wrong
     except OSError as exc:
         raise OutputError(f"{p}: cannot be written: {exc.strerror or exc}") from None
     if st is not None:
