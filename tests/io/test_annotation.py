@@ -147,3 +147,28 @@ def test_errors_name_file_key_and_node(tmp_path: Path, text: str, message: str) 
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(AnnotationError, match=r"absent\.yaml: cannot read topology annotation"):
         annotation.read(tmp_path / "absent.yaml")
+
+
+def test_a_tiny_door_point_spacing_is_refused_with_the_door_and_the_count(tmp_path: Path) -> None:
+    text = GOOD.replace("door_point_spacing: 0.25", "door_point_spacing: 0.000000001")
+    with pytest.raises(AnnotationError, match=r"topology.yaml: doors\[0\] \(door_1\): door_point_spacing 1e-09 m gives "
+                                              r"800,000,000 door points, more than the limit of 100,000"):
+        annotation.read(_write(tmp_path, text))
+    # at the limit it is read
+    ok = GOOD.replace("door_point_spacing: 0.25", "door_point_spacing: 0.000016")
+    assert annotation.read(_write(tmp_path, ok)).door_point_spacing == 0.000016
+
+
+def test_coordinates_beyond_1e9_m_are_refused(tmp_path: Path) -> None:
+    text = GOOD.replace("position: [1.5, 2]", "position: [1.5, 1.0e+300]")
+    with pytest.raises(AnnotationError, match=r"rooms\[0\] \(room_1\): position: .* lies beyond the limit of 1e\+09 m"):
+        annotation.read(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("map: m.yaml\nrooms: {}\n", r"rooms: expected a list of rooms \(- id: room_1, .*\), got an empty mapping \{\}"),
+    ("map: m.yaml\nrooms: []\ndoors: {a: 1}\n", r"doors: expected a list of doors .*, got a mapping of 1 key\(s\)"),
+])
+def test_a_mapping_where_a_list_belongs_says_what_was_expected(tmp_path: Path, text: str, message: str) -> None:
+    with pytest.raises(AnnotationError, match=message):
+        annotation.read(_write(tmp_path, text))

@@ -154,3 +154,39 @@ def test_relative_prior_resolves_against_the_config_folder(tree, monkeypatch, tm
     assert mapping["same_node_threshold"] == 0.6
     absolute = config.read(write(tree, ROOMS + f"perception:\n  prior: {tree / 'p.json'}\n", "abs.yaml"))
     assert _perception_mapping(absolute)["prior"] == str(tree / "p.json")
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("topology: topology.yaml\nrooms: {}\ndetector: scannet-labels\n",
+     r"'rooms' must map room ids to sequence folders \(room_1: scans/room_1\), got an empty mapping \{\}"),
+    ("topology: topology.yaml\nrooms: [scans/a]\ndetector: scannet-labels\n",
+     r"'rooms' must map room ids to sequence folders .*, got a list of 1 item\(s\)"),
+    (ROOMS + "robot_radius: 1.0e+300\n", r"key 'robot_radius' must be at most 1000, got 1e\+300"),
+    (EXPLORE.replace("robot_speed: 0.2", "robot_speed: 1.0e+300"), r"exploration.robot_speed' must be at most 1000"),
+])
+def test_messages_say_what_was_expected(tree, text, message):
+    with pytest.raises(ConfigError, match=message):
+        config.read(write(tree, text))
+
+
+def test_a_fifo_in_place_of_a_file_is_named(tree):
+    import os
+
+    os.mkfifo(tree / "fifo.yaml")
+    text = ROOMS.replace("topology.yaml", "fifo.yaml")
+    with pytest.raises(ConfigError, match=r"key 'topology': file 'fifo.yaml' is not a regular file"):
+        config.read(write(tree, text))
+    with pytest.raises(ConfigError, match=r"fifo.yaml: cannot read build configuration: a FIFO, not a regular file"):
+        config.read(tree / "fifo.yaml")
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("t,x,y\n0,1,1.0e300\n", r"line 2, column y: '1.0e300' is beyond the limit of 1e\+09 m"),
+    ("t,x,y\n0,1,\x002\n", r"line 2, column y: '\\x002' is not a number"),
+    ("t,x,y\n0,1," + "9" * 200_000 + "\n", r"line 2: not valid CSV: field larger than field limit"),
+])
+def test_log_bounds(tmp_path, text, message):
+    p = tmp_path / "log.csv"
+    p.write_text(text)
+    with pytest.raises(SequenceError, match=message):
+        explog.read(p)

@@ -91,3 +91,35 @@ def test_convert_to_map_server_round_trip(tmp_path):
     assert np.array_equal(back.state, grid.state)
     assert back.resolution == pytest.approx(0.1) and back.origin == pytest.approx((0.0, 1.0))
     assert (tmp_path / "out" / "map.pgm").is_file()
+
+
+def test_gzip_bomb_is_refused_after_the_header_not_after_inflating(tmp_path):
+    # a header declaring 20000 x 20000 cells, then 400 MB of zeros: 400 KB of gzip
+    head = blob([], size=(20000, 20000), limits=(0.0, 1000.0, 0.0, 1000.0), res=0.05)[:-16]
+    import zlib
+
+    compressor = zlib.compressobj(9, zlib.DEFLATED, 16 + zlib.MAX_WBITS)
+    data = compressor.compress(head) + b"".join(compressor.compress(b"\x00" * (1 << 20)) for _ in range(400))
+    (tmp_path / "bomb.gridmap.gz").write_bytes(data + compressor.flush())
+    with pytest.raises(MapError, match=r"bomb.gridmap.gz: map of 20000 x 20000 = 400,000,000 cells is larger than "
+                                       r"the limit of 100,000,000 cells"):
+        load_mrpt_gridmap(tmp_path / "bomb.gridmap.gz")
+
+
+def test_broken_and_short_gzip(tmp_path):
+    good = gzip.compress(blob([127] * 6))
+    (tmp_path / "short.gz").write_bytes(good[: len(good) // 2])
+    with pytest.raises(MapError, match=r"short.gz: (broken gzip data|truncated)"):
+        load_mrpt_gridmap(tmp_path / "short.gz")
+    (tmp_path / "junk.gz").write_bytes(b"\x1f\x8b" + b"\xff" * 30)
+    with pytest.raises(MapError, match=r"junk.gz: broken gzip data"):
+        load_mrpt_gridmap(tmp_path / "junk.gz")
+
+
+@pytest.mark.parametrize(("limits", "res", "message"), [
+    ((0.0, 3e30, 1.0, 1.2), 0.1, r"limits .* are not finite numbers within 1e\+09 m"),
+    ((0.0, 0.3, 1.0, 1.2), 1e-9, r"resolution 9.99999\d*e-10 m is outside \[1e-06, 1000\] m"),
+])
+def test_header_numbers_beyond_the_limits(limits, res, message):
+    with pytest.raises(MapError, match=message):
+        parse_mrpt_gridmap(blob([0] * 6, limits=limits, res=res))

@@ -254,3 +254,29 @@ def test_text_emission_escapes_every_free_text_field():
     assert [q.triple for q in quads] == emit.triples(tsm)
     assert emit.ntriples(tsm).count(b"\n") == len(quads)
     assert parse.loads(emit.serialize(tsm, "nq"), "nq") == tsm
+
+
+@pytest.mark.parametrize("prop", ["hasDoor", "hasRoom", "hasEdge"])
+@pytest.mark.parametrize("term", ['"x"', "_:b1", "<<( <https://w3id.org/a> <https://w3id.org/b> <https://w3id.org/c> )>>"])
+def test_a_literal_blank_node_or_quoted_triple_where_an_iri_belongs_names_the_triple(flat, prop, term, tmp_path):
+    text = emit.serialize(flat, "ttl").decode() + f"\n<https://w3id.org/tsm-kg/data/flat_7> tsm:{prop} {term} .\n"
+    (tmp_path / "m.ttl").write_text(text)
+    kind = {'"': "a literal", "_": "a blank node", "<": "a quoted triple"}[term[0]]
+    with pytest.raises(FormatError, match=rf"m.ttl: triple <https://w3id.org/tsm-kg/data/flat_7> tsm:{prop} .*: "
+                                          rf"the object must be an IRI, got {kind}"):
+        parse.read(tmp_path / "m.ttl")
+
+
+def test_a_literal_jamb_names_the_door(flat):
+    door = NamedNode("https://w3id.org/tsm-kg/data/flat_7/door_1")
+    triples = _without(_triples(flat), TSM.jambA, "/door_1") + [Triple(door, TSM.jambA, Literal("x"))]
+    with pytest.raises(FormatError, match=r"door_1>: tsm:jambA must be an IRI, got a literal \"x\""):
+        parse.from_triples(triples)
+
+
+def test_rdf_file_that_is_a_fifo_does_not_block(tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "m.ttl")
+    with pytest.raises(FormatError, match=r"m.ttl: cannot read ttl file: a FIFO, not a regular file"):
+        parse.read(tmp_path / "m.ttl")

@@ -256,3 +256,113 @@ def test_truncated_and_ascii_pgm(tmp_path: Path) -> None:
 def test_read_pgm_maxval_out_of_range() -> None:
     with pytest.raises(MapError, match="maxval 70000 is not in 1..65535"):
         read_pgm(b"P5 1 1 70000\n\x00\x00")
+
+
+# --------------------------------------------------------------------------- exact reading and bounds
+
+
+def test_samples_above_maxval_are_an_error_naming_the_image(tmp_path: Path) -> None:
+    _pgm(tmp_path / "map.pgm", [[100, 205, 0], [101, 100, 100]], maxval=100)
+    with pytest.raises(MapError, match=r"map\.pgm: 2 PGM sample\(s\) above maxval 100 \(first at row 0, col 1: 205\)"):
+        load_map(_yaml(tmp_path))
+    _pgm(tmp_path / "map.pgm", [[1000, 1001]], maxval=1000)
+    with pytest.raises(MapError, match=r"1 PGM sample\(s\) above maxval 1000 \(first at row 0, col 1: 1001\)"):
+        load_map(_yaml(tmp_path))
+
+
+@pytest.mark.parametrize("maxval", [100, 255, 1000, 4095, 65535])
+def test_map_saver_unknown_stays_unknown_at_any_maxval(tmp_path: Path, maxval: int) -> None:
+    # The sample nearest to map_saver's 205/255 at this maxval, and the ones around it: p = (maxval - s) / maxval.
+    s = round(205 * maxval / 255)
+    _pgm(tmp_path / "map.pgm", [[s - 1, s, s + 1, maxval, 0]], maxval=maxval)
+    state = load_map(_yaml(tmp_path)).state.tolist()[0]
+    # exact rule: free needs p < 0.196, i.e. s > 0.804 * maxval; occupied p > 0.65, i.e. s < 0.35 * maxval
+    want = [F if 1000 * x > 804 * maxval else U for x in (s - 1, s, s + 1)] + [F, O]
+    assert state == want
+    assert state[1] == U or 1000 * s > 804 * maxval  # the map_saver unknown itself is never free by rounding
+
+
+def test_a_sample_exactly_on_a_threshold_is_unknown() -> None:
+    # maxval 1000: s = 804 gives p = 0.196 exactly (not < free_thresh), s = 350 gives p = 0.65 (not > occupied_thresh)
+    assert classify(np.array([804, 805, 350, 349]), full=1000).tolist() == [U, F, U, O]
+    assert classify(np.array([196, 195]), full=1000, negate=True).tolist() == [U, F]
+    # raw: v itself is the percentage, p = v / 100, and v > 100 is unknown
+    assert classify(np.array([19, 20, 65, 66, 100, 101]), mode="raw").tolist() == [F, U, U, O, O, U]
+
+
+def test_classify_refuses_what_is_not_a_sample() -> None:
+    with pytest.raises(ValueError, match="integer samples"):
+        classify(np.array([1.5]))
+    with pytest.raises(ValueError, match=r"samples must lie in 0..255"):
+        classify(np.array([256]))
+
+
+def _png_header(path: Path, width: int, height: int, mode: str = "L") -> None:
+    """A real PNG of width x height pixels, all zero: a few hundred KB of zlib for a huge image."""
+    import struct
+    import zlib
+
+    row = b"\x00" + b"\x00" * width
+    raw = zlib.compress(row * min(height, 64), 9)
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", raw) + chunk(b"IEND", b""))
+
+
+@pytest.mark.parametrize("side", [12000, 20000, 70000])
+def test_png_bomb_is_refused_before_decoding_and_without_warnings(tmp_path: Path, side: int) -> None:
+    import warnings
+
+    _png_header(tmp_path / "map.png", side, side)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(MapError, match=r"map\.png: image .* larger than the limit of 100,000,000 cells"):
+            load_map(_yaml(tmp_path, image="map.png"))
+    assert caught == []
+
+
+def test_pillow_bomb_warning_never_reaches_the_user(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import warnings
+
+    from PIL import Image as PILImage
+
+    Image.fromarray(np.full((4, 5), 254, dtype=np.uint8), "L").save(tmp_path / "map.png")
+    monkeypatch.setattr(PILImage, "MAX_IMAGE_PIXELS", 15)  # 20 pixels: Pillow warns; our limit holds
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert load_map(_yaml(tmp_path, image="map.png")).state.shape == (4, 5)
+    assert caught == []
+    monkeypatch.setattr(PILImage, "MAX_IMAGE_PIXELS", 5)  # 20 > 2 x 5: Pillow's own error, our words
+    with pytest.raises(MapError, match=r"map\.png: image declares more than 10 pixels"):
+        load_map(_yaml(tmp_path, image="map.png"))
+
+
+def test_pgm_declaring_too_many_cells_is_refused_before_reading(tmp_path: Path) -> None:
+    (tmp_path / "map.pgm").write_bytes(b"P5\n20000 20000\n255\n\x00")
+    with pytest.raises(MapError, match=r"map\.pgm: image of 20000x20000 = 400,000,000 cells is larger than"):
+        load_map(_yaml(tmp_path))
+    (tmp_path / "map.pgm").write_bytes(b"P5\n" + b"9" * 40 + b" 1\n255\n\x00")
+    with pytest.raises(MapError, match="malformed PGM header"):
+        load_map(_yaml(tmp_path))
+
+
+def test_map_image_that_is_a_fifo_does_not_block(tmp_path: Path) -> None:
+    import os
+
+    os.mkfifo(tmp_path / "map.pgm")
+    with pytest.raises(MapError, match=r"map\.pgm: cannot read map image: a FIFO, not a regular file"):
+        load_map(_yaml(tmp_path))
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("resolution", "1.0e-300", r"resolution: 1e-300 m is outside \[1e-06, 1000\] m"),
+        ("origin", "[1.0e+300, 0.0, 0.0]", r"origin: 1e\+300 is beyond the limit of 1e\+09"),
+    ],
+)
+def test_numbers_that_would_overflow_the_cell_arithmetic(tmp_path: Path, key: str, value: str, message: str) -> None:
+    _pgm(tmp_path / "map.pgm", [[255]])
+    with pytest.raises(MapError, match=r"map\.yaml: " + message):
+        load_map(_yaml(tmp_path, **{key: value}))

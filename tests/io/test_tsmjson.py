@@ -107,3 +107,28 @@ def test_model_checks():
     assert category_of("living_room_2") == "living_room"
     assert category_of("outdoor") == "outdoor"
     assert Behavior.CR.verb == "cross"
+
+
+def test_coordinates_beyond_1e9_name_the_field(tmp_path):
+    data = tsmjson.to_dict(small_tsm())
+    data["nodes"]["room_2"]["position"] = [1e308, 0.0]
+    path = tmp_path / "tsm.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(FormatError, match=r"tsm.json: nodes\.room_2\.position\[0\]: 1e\+308 is beyond the limit of 1e\+09"):
+        tsmjson.read(path)
+
+
+def test_deep_nesting_and_nan_are_one_error(tmp_path):
+    path = tmp_path / "tsm.json"
+    path.write_text('{"nodes": ' + "[" * 50_000 + "]" * 50_000 + ', "edges": []}')
+    with pytest.raises(FormatError, match=r"tsm.json: JSON nested deeper than 100 levels$"):
+        tsmjson.read(path)
+    data = tsmjson.to_dict(small_tsm())
+    path.write_text(json.dumps(data).replace('"distance": 1.6213203435596424', '"distance": NaN', 1))
+    with pytest.raises(FormatError, match=r"tsm.json: not valid JSON: NaN is not a JSON number"):
+        tsmjson.read(path)
+
+
+def test_empty_objects_say_what_was_expected():
+    with pytest.raises(FormatError, match=r"tsm.json: nodes\.room_1: expected an object, got an empty list \[\]"):
+        tsmjson.from_dict({"nodes": {"room_1": []}, "edges": []})
