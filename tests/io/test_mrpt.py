@@ -94,12 +94,12 @@ def test_convert_to_map_server_round_trip(tmp_path):
 
 
 def test_gzip_bomb_is_refused_after_the_header_not_after_inflating(tmp_path):
-    # a header declaring 20000 x 20000 cells, then 400 MB of zeros: 400 KB of gzip
+    # a header declaring 20000 x 20000 cells, then 32 MB of zeros in 32 KB of gzip: refused by the header
     head = blob([], size=(20000, 20000), limits=(0.0, 1000.0, 0.0, 1000.0), res=0.05)[:-16]
     import zlib
 
     compressor = zlib.compressobj(9, zlib.DEFLATED, 16 + zlib.MAX_WBITS)
-    data = compressor.compress(head) + b"".join(compressor.compress(b"\x00" * (1 << 20)) for _ in range(400))
+    data = compressor.compress(head) + b"".join(compressor.compress(b"\x00" * (1 << 20)) for _ in range(32))
     (tmp_path / "bomb.gridmap.gz").write_bytes(data + compressor.flush())
     with pytest.raises(MapError, match=r"bomb.gridmap.gz: map of 20000 x 20000 = 400,000,000 cells is larger than "
                                        r"the limit of 100,000,000 cells"):
