@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import io
 import os
+from typing import Any
 
 import numpy as np
 
@@ -54,6 +55,14 @@ def plot_topology(
         Also place each room's objects, labelled (rooms in the map frame
         only; see :func:`tsm_kg.viz.scenegraph.draw_objects`).
     """
+    fig = topology_figure(tsm, grid, title=title, objects=objects)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    atomic_write(path, buf.getvalue())
+
+
+def topology_figure(tsm: TSM, grid: OccupancyGrid, *, title: str | None = None, objects: bool = False) -> Any:
+    """The matplotlib :class:`~matplotlib.figure.Figure` :func:`plot_topology` saves (same parameters)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -174,9 +183,7 @@ def plot_topology(
     if title:
         ax.set_title(title)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    atomic_write(path, buf.getvalue())
+    return fig
 
 
 def grid_image(state: np.ndarray, max_cells: int = MAX_IMAGE_CELLS) -> tuple[np.ndarray, int]:
