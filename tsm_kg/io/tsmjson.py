@@ -102,14 +102,28 @@ def write(tsm: TSM, path: str | os.PathLike[str]) -> None:
 class _Ctx:
     """Where a value came from, for messages: ``tsm.json: nodes.room_1.position``."""
 
-    def __init__(self, source: str, where: str = "") -> None:
+    __slots__ = ("source", "parent", "key")
+
+    def __init__(self, source: str, parent: _Ctx | None = None, key: str | int | None = None) -> None:
         self.source = source
-        self.where = where
+        self.parent = parent
+        self.key = key
+
+    @property
+    def where(self) -> str:
+        # built only for a message: a big file makes millions of contexts and fails at most once
+        parts = []
+        ctx: _Ctx | None = self
+        while ctx is not None and ctx.key is not None:
+            parts.append(ctx.key)
+            ctx = ctx.parent
+        out = ""
+        for key in reversed(parts):
+            out += f"[{key}]" if isinstance(key, int) else (f".{key}" if out else str(key))
+        return out
 
     def at(self, key: str | int) -> _Ctx:
-        part = f"[{key}]" if isinstance(key, int) else str(key)
-        sep = "" if not self.where or isinstance(key, int) else "."
-        return _Ctx(self.source, f"{self.where}{sep}{part}")
+        return _Ctx(self.source, self, key)
 
     def fail(self, message: str) -> FormatError:
         return FormatError(f"{self.source}: {self.where or 'top level'}: {message}")
