@@ -72,7 +72,7 @@ from typing import Any
 import numpy as np
 
 from tsm_kg.errors import FormatError, NoRouteError, TsmError, UnknownNodeError
-from tsm_kg.io.truth import read_truth
+from tsm_kg.io.truth import check_frame_rooms, check_report, read_truth
 from tsm_kg.model import TSM, CoordinateFrame, category_of
 from tsm_kg.topology.matching import match_points
 
@@ -402,14 +402,14 @@ def evaluate_dir(
     report_path = tsm_file(out).parent / "report.json"
     report = None
     if os.path.lexists(report_path):
-        report = read_json(report_path, "build report")
+        report = check_report(read_json(report_path, "build report"), str(report_path))
     truth = read_truth(truth_path)
     if frames is not None:
         p = Path(frames)
         extra = read_json(p, "frames file")
         if not isinstance(extra, dict) or not isinstance(extra.get("frame_rooms"), list):
             raise FormatError(f"{p}: expected a JSON object with a 'frame_rooms' list (the true room of every frame)")
-        truth = {**truth, "frame_rooms": extra["frame_rooms"]}
+        truth = {**truth, "frame_rooms": check_frame_rooms(extra["frame_rooms"], str(p))}
     try:
         return evaluate(tsm, truth, report=report, **kwargs)
     except (KeyError, TypeError, IndexError, ValueError) as exc:

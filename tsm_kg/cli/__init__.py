@@ -25,6 +25,9 @@ from collections.abc import Callable, Sequence
 from tsm_kg.cli.args import Parser, one_line
 from tsm_kg.errors import TsmError
 
+#: The longest error line printed (characters).
+MAX_MESSAGE = 2000
+
 #: Sub-command modules of ``tsm-kg``, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
     "topology",
@@ -67,7 +70,10 @@ def run(func: Callable[[], int], prog: str) -> int:
     try:
         return func()
     except TsmError as exc:
-        print(f"{prog}: error: {one_line(str(exc))}", file=sys.stderr)
+        message = one_line(str(exc))
+        if len(message) > MAX_MESSAGE:  # a value from a hostile file can be long: the start names the place
+            message = message[: MAX_MESSAGE - 3] + "..."
+        print(f"{prog}: error: {message}", file=sys.stderr)
         return 2
     except MemoryError:
         print(f"{prog}: error: out of memory (an input too large for this machine's memory limit)", file=sys.stderr)

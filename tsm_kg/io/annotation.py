@@ -47,7 +47,7 @@ from typing import Any
 
 from tsm_kg.errors import AnnotationError, FormatError
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.io.files import MAX_COORDINATE, read_yaml
+from tsm_kg.io.files import MAX_COORDINATE, read_yaml, shown
 from tsm_kg.model import ID_PATTERN
 from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 
@@ -109,7 +109,7 @@ def from_dict(data: Any, source: str = "topology.yaml") -> Annotation:
         _unique(source, f"rooms[{i}]", room.id, seen)
         if room.label in labels:
             raise AnnotationError(
-                f"{source}: rooms[{i}] ({room.id}): label: {room.label!r} is already the label of {labels[room.label]}"
+                f"{source}: rooms[{i}] ({room.id}): label: {shown(room.label)} is already the label of {labels[room.label]}"
             )
         labels[room.label] = room.id
         rooms.append(room)
@@ -156,7 +156,7 @@ def _door(source: str, i: int, raw: Any, room_ids: set[str]) -> DoorSpec:
             raise AnnotationError(f"{source}: {where}: rooms: a door joins two distinct rooms, got {rooms}")
         for r in rooms:
             if r not in room_ids:
-                raise AnnotationError(f"{source}: {where}: rooms: unknown room {r!r} (rooms: {', '.join(sorted(room_ids))})")
+                raise AnnotationError(f"{source}: {where}: rooms: unknown room {shown(r)} (rooms: {', '.join(sorted(room_ids))})")
         rooms = (rooms[0], rooms[1])
     return _build(source, where, DoorSpec, door_id, a, b, rooms)
 
@@ -174,7 +174,10 @@ def door_point_count(a: tuple[float, float], b: tuple[float, float], spacing: fl
     800000000
     """
     half = math.hypot(b[0] - a[0], b[1] - a[1]) / 2.0
-    return 2 * math.floor(half / spacing * (1.0 + 1e-9))
+    per_side = half / spacing * (1.0 + 1e-9)
+    if not math.isfinite(per_side) or per_side > 1e18:
+        return 2 * 10**18  # a spacing so small the count overflows: past any limit
+    return 2 * math.floor(per_side)
 
 
 def _check_point_count(source: str, where: str, door: DoorSpec, spacing: float) -> None:
@@ -187,7 +190,7 @@ def _check_point_count(source: str, where: str, door: DoorSpec, spacing: float) 
 def _id(source: str, where: str, raw: dict[str, Any]) -> str:
     value = _need(source, where, raw, "id")
     if not isinstance(value, str) or not ID_PATTERN.match(value):
-        raise AnnotationError(f"{source}: {where}: id: {value!r} is not a valid id (expected [A-Za-z][A-Za-z0-9_]*)")
+        raise AnnotationError(f"{source}: {where}: id: {shown(value)} is not a valid id (expected [A-Za-z][A-Za-z0-9_]*)")
     return value
 
 
@@ -204,19 +207,19 @@ def _point(source: str, where: str, key: str, value: Any) -> tuple[float, float]
 
 def _need(source: str, where: str, raw: dict[str, Any], key: str) -> Any:
     if key not in raw:
-        raise AnnotationError(f"{source}: {where}: missing key {key!r}")
+        raise AnnotationError(f"{source}: {where}: missing key {shown(key)}")
     return raw[key]
 
 
 def _no_unknown(source: str, where: str, raw: dict[str, Any], allowed: tuple[str, ...]) -> None:
     for key in raw:
         if key not in allowed:
-            raise AnnotationError(f"{source}: {where}: unknown key {key!r} (expected {', '.join(allowed)})")
+            raise AnnotationError(f"{source}: {where}: unknown key {shown(key)} (expected {', '.join(allowed)})")
 
 
 def _unique(source: str, where: str, node_id: str, seen: dict[str, str]) -> None:
     if node_id in seen:
-        raise AnnotationError(f"{source}: {where}: duplicate id {node_id!r} (already used by {seen[node_id]})")
+        raise AnnotationError(f"{source}: {where}: duplicate id {shown(node_id)} (already used by {seen[node_id]})")
     seen[node_id] = where
 
 

@@ -60,7 +60,7 @@ from pathlib import Path
 from typing import Any
 
 from tsm_kg.errors import ConfigError, FormatError
-from tsm_kg.io.files import read_yaml
+from tsm_kg.io.files import read_yaml, shown
 from tsm_kg.model import check_id
 
 __all__ = ["BuildConfig", "DetectorConfig", "ExplorationConfig", "read", "from_dict", "MODE_ROOMS", "MODE_EXPLORATION"]
@@ -141,7 +141,7 @@ def from_dict(data: Any, source: str | os.PathLike[str]) -> BuildConfig:
     base = src.parent
     if not isinstance(data, dict):
         raise ConfigError(f"{src}: expected a mapping of keys at the top level, got {_kind(data)}")
-    unknown = sorted(str(k) for k in data if k not in _TOP_KEYS)
+    unknown = sorted(_cut(str(k)) for k in data if k not in _TOP_KEYS)
     if unknown:
         raise ConfigError(f"{src}: unknown key(s) {', '.join(unknown)}; known: {', '.join(_TOP_KEYS)}")
     if "topology" not in data:
@@ -161,6 +161,8 @@ def from_dict(data: Any, source: str | os.PathLike[str]) -> BuildConfig:
     if not isinstance(perception, dict):
         raise ConfigError(f"{src}: 'perception' must be a mapping of parameters, got {_kind(perception)}")
     name = data.get("name", "tsm")
+    if not isinstance(name, str) or len(name) > 200:
+        raise ConfigError(f"{src}: key 'name': expected an id ([A-Za-z][A-Za-z0-9_]*), got {_kind(name)}")
     try:
         check_id(name, "name")
     except FormatError as exc:
@@ -175,6 +177,8 @@ def _rooms(src: Path, base: Path, raw: Any) -> dict[str, Path]:
                           f"got {_kind(raw)}")
     out: dict[str, Path] = {}
     for room_id, folder in raw.items():
+        if not isinstance(room_id, str) or len(room_id) > 200:
+            raise ConfigError(f"{src}: key 'rooms': room id {shown(room_id)} is not a valid id")
         try:
             check_id(room_id, "room id")
         except FormatError as exc:
@@ -187,7 +191,7 @@ def _exploration(src: Path, base: Path, raw: Any) -> ExplorationConfig:
     if not isinstance(raw, dict):
         raise ConfigError(f"{src}: 'exploration' must be a mapping with keys {', '.join(_EXPLORATION_KEYS)}, "
                           f"got {_kind(raw)}")
-    unknown = sorted(str(k) for k in raw if k not in _EXPLORATION_KEYS)
+    unknown = sorted(_cut(str(k)) for k in raw if k not in _EXPLORATION_KEYS)
     if unknown:
         raise ConfigError(f"{src}: unknown key(s) exploration.{', exploration.'.join(unknown)}; "
                           f"known: {', '.join(_EXPLORATION_KEYS)}")
@@ -224,7 +228,7 @@ def _path(src: Path, base: Path, key: str, value: Any, *, want: str) -> Path:
     if not isinstance(value, str) or not value.strip():
         raise ConfigError(f"{src}: key '{key}' must be a path relative to the config file, got {_kind(value)}")
     if "\x00" in value:
-        raise ConfigError(f"{src}: key '{key}': {value!r} is not a path (it holds a NUL byte)")
+        raise ConfigError(f"{src}: key '{key}': {shown(value)} is not a path (it holds a NUL byte)")
     p = base / value
     try:
         mode = p.stat().st_mode
@@ -232,10 +236,10 @@ def _path(src: Path, base: Path, key: str, value: Any, *, want: str) -> Path:
         mode = None
     if want == "dir" and (mode is None or not stat.S_ISDIR(mode)):
         what = "not found" if mode is None else "is not a folder"
-        raise ConfigError(f"{src}: key '{key}': folder {value!r} {what} (looked for {p})")
+        raise ConfigError(f"{src}: key '{key}': folder {shown(value)} {what} (looked for {p})")
     if want == "file" and (mode is None or not stat.S_ISREG(mode)):
         what = "not found" if mode is None else ("is a folder" if stat.S_ISDIR(mode) else "is not a regular file")
-        raise ConfigError(f"{src}: key '{key}': file {value!r} {what} (looked for {p})")
+        raise ConfigError(f"{src}: key '{key}': file {shown(value)} {what} (looked for {p})")
     return p
 
 
@@ -254,6 +258,10 @@ def _number(src: Path, key: str, value: Any, *, minimum: float, strict: bool = T
     if value > MAXIMA.get(key, math.inf):
         raise ConfigError(f"{src}: key '{key}' must be at most {MAXIMA[key]:g}, got {value!r}")
     return float(value)
+
+
+def _cut(text: str) -> str:
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _kind(value: Any) -> str:

@@ -38,7 +38,7 @@ from pathlib import Path
 
 from tsm_kg.errors import SequenceError
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.io.files import MAX_COORDINATE, read_text
+from tsm_kg.io.files import MAX_COORDINATE, read_text, shown
 
 __all__ = ["ExplorationLog", "read", "write", "dumps"]
 
@@ -102,11 +102,11 @@ def _parse(p: Path, first: tuple[int, list[str]], numbered: Iterator[tuple[int, 
         raise SequenceError(f"{p}: line {head_line}: header has {len(header)} columns (expected t,x,y[,yaw])")
     for name in _REQUIRED:
         if name not in header:
-            raise SequenceError(f"{p}: line {head_line}: header {header} lacks column {name!r} (expected t,x,y[,yaw])")
+            raise SequenceError(f"{p}: line {head_line}: header {shown(header)} lacks column {name!r} (expected t,x,y[,yaw])")
     unknown = [h for h in header if h not in _REQUIRED + _OPTIONAL]
     if unknown or len(set(header)) != len(header):
-        what = f"unknown column(s) {unknown}" if unknown else "a repeated column"
-        raise SequenceError(f"{p}: line {head_line}: header {header} has {what} (expected t,x,y[,yaw])")
+        what = f"unknown column(s) {shown(unknown)}" if unknown else "a repeated column"
+        raise SequenceError(f"{p}: line {head_line}: header {shown(header)} has {what} (expected t,x,y[,yaw])")
     cols: dict[str, list[float]] = {h: [] for h in header}
     for line, row in numbered:
         if len(row) != len(header):

@@ -41,7 +41,7 @@ from typing import IO, Any
 from tsm_kg.errors import FormatError
 
 __all__ = ["MAX_TEXT_BYTES", "MAX_YAML_BYTES", "MAX_YAML_TOKENS", "MAX_JSON_BYTES", "MAX_RDF_BYTES", "MAX_IMAGE_BYTES", "MAX_DEPTH",
-           "MAX_YAML_NODES", "MAX_COORDINATE", "open_regular", "read_bytes", "read_text", "read_json", "read_yaml",
+           "MAX_YAML_NODES", "MAX_COORDINATE", "open_regular", "shown", "read_bytes", "read_text", "read_json", "read_yaml",
            "loads_json", "loads_yaml", "check_depth", "human_bytes"]
 
 #: Text inputs read whole: exploration logs, labels.tsv, timestamps, matrices (64 MiB).
@@ -66,6 +66,18 @@ MAX_YAML_NODES = 1_000_000
 #: Largest coordinate (metres) a map may hold: 10^9 m, beyond any building, small enough that
 #: squares and sums of coordinates stay finite in float64.
 MAX_COORDINATE = 1e9
+
+
+def shown(value: object, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters: a hostile file's value goes into a message, not all of it.
+
+    >>> shown("x" * 100, 12)
+    "'xxxxxxxx..."
+    >>> shown([1, 2])
+    '[1, 2]'
+    """
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def human_bytes(n: int) -> str:

@@ -67,7 +67,7 @@ import numpy as np
 
 from tsm_kg.errors import MapError
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.io.files import MAX_COORDINATE, open_regular, read_yaml
+from tsm_kg.io.files import MAX_COORDINATE, open_regular, read_yaml, shown
 from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 #: The keys every map YAML must have (``mode`` is optional).
@@ -132,10 +132,10 @@ def load_map(yaml_path: str | os.PathLike[str]) -> OccupancyGrid:
         raise MapError(f"{path}: free_thresh {free_th} is above occupied_thresh {occ_th}")
     mode = meta.get("mode", "trinary")
     if mode not in MODES:
-        raise MapError(f"{path}: mode: expected one of {', '.join(MODES)}, got {mode!r}")
+        raise MapError(f"{path}: mode: expected one of {', '.join(MODES)}, got {shown(mode)}")
     image = meta["image"]
     if not isinstance(image, str) or not image or "\x00" in image:
-        raise MapError(f"{path}: image: expected a file name, got {image!r}")
+        raise MapError(f"{path}: image: expected a file name, got {shown(image)}")
     image_path = Path(image) if Path(image).is_absolute() else path.parent / image
     counts, full = _read_image(image_path, path, mode)
     state = classify(counts, full=full, negate=negate, occupied_thresh=occ_th, free_thresh=free_th, mode=mode)
@@ -232,14 +232,14 @@ def _read_yaml(path: Path) -> dict[str, Any]:
         raise MapError(f"{path}: expected a mapping of map_server keys, got {type(meta).__name__}")
     for key in REQUIRED_KEYS:
         if key not in meta:
-            raise MapError(f"{path}: missing key {key!r}")
+            raise MapError(f"{path}: missing key {shown(key)}")
     return meta
 
 
 def _number(path: Path, meta: dict[str, Any], key: str, value: Any = None) -> float:
     value = meta[key] if value is None else value
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise MapError(f"{path}: {key}: expected a finite number, got {value!r}")
+        raise MapError(f"{path}: {key}: expected a finite number, got {shown(value)}")
     if abs(value) > MAX_COORDINATE:
         raise MapError(f"{path}: {key}: {value!r} is beyond the limit of {MAX_COORDINATE:g}")
     return float(value)

@@ -29,7 +29,7 @@ from typing import Any
 
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.io.files import MAX_COORDINATE, MAX_JSON_BYTES, loads_json, read_text
+from tsm_kg.io.files import MAX_COORDINATE, MAX_JSON_BYTES, loads_json, read_text, shown
 from tsm_kg.model import CoordinateFrame, TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, TopoMap
 
 # --------------------------------------------------------------------------- writing
@@ -216,7 +216,7 @@ def from_dict(data: Any, source: str = "tsm.json") -> TSM:
         elif kind == "door":
             doors[node_id] = _door(ctx, node_id, raw)
         else:
-            raise ctx.at("type").fail(f"expected 'room' or 'door', got {kind!r}")
+            raise ctx.at("type").fail(f"expected 'room' or 'door', got {shown(kind)}")
     edges_ctx = top.at("edges")
     edges = tuple(_edge(edges_ctx.at(i), e) for i, e in enumerate(_list(edges_ctx, top.get(data, "edges"))))
     name = _str(top.at("name"), top.get(data, "name", optional=True, default="tsm"))
@@ -307,7 +307,7 @@ def _edge(ctx: _Ctx, raw: Any) -> Edge:
     raw = _dict(ctx, raw)
     behavior = _str(ctx.at("behavior"), ctx.get(raw, "behavior"))
     if behavior not in Behavior.__members__:
-        raise ctx.at("behavior").fail(f"expected ER, LR or CR, got {behavior!r}")
+        raise ctx.at("behavior").fail(f"expected ER, LR or CR, got {shown(behavior)}")
     return _wrap(
         ctx,
         Edge,

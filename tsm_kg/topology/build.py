@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from tsm_kg.errors import NoRouteError
 from tsm_kg.model import TSM, Door, Room, TopoMap
 
 
@@ -74,7 +75,10 @@ def build_topomap(
     rooms = {r.id: Room(r.id, r.label, (float(r.position[0]), float(r.position[1]))) for r in ann.rooms}
     doors: dict[str, Door] = {d.id: make_door(d, door_rooms[d.id], ann.door_point_spacing) for d in ann.doors}
     mask = traversable(grid, robot_radius)
-    edges = build_edges(grid, regions, rooms, doors, mask, robot_radius=robot_radius, progress=progress)
+    try:
+        edges = build_edges(grid, regions, rooms, doors, mask, robot_radius=robot_radius, progress=progress)
+    except NoRouteError as exc:  # name the annotation whose nodes cannot be joined
+        raise NoRouteError(f"{source}: {exc}") from None
     base = Path(out_dir) if out_dir is not None else ann_path.parent
     map_ref = Path(os.path.relpath(map_yaml.absolute(), base.absolute())).as_posix()
     return TSM(TopoMap(rooms, doors, edges), name=name, map=map_ref)

@@ -32,7 +32,7 @@ from typing import Any
 from pyoxigraph import BlankNode, Literal, NamedNode, Quad, Store, Triple, parse
 
 from tsm_kg.errors import FormatError
-from tsm_kg.io.files import MAX_RDF_BYTES, read_bytes
+from tsm_kg.io.files import MAX_RDF_BYTES, read_bytes, shown
 from tsm_kg.io.rdf import iris
 from tsm_kg.io.rdf import formats
 from tsm_kg.io.rdf.vocab import BEHAVIORS, GRAPH_NS, RDF_TYPE, TSM, XSD_DECIMAL, XSD_DOUBLE, XSD_INTEGER, XSD_STRING
@@ -92,7 +92,7 @@ class _Graph:
         try:
             return float(value.value)
         except ValueError:
-            raise self.fail(subject, f"{_curie(prop)} {value.value!r} is not a number") from None
+            raise self.fail(subject, f"{_curie(prop)} {shown(value.value)} is not a number") from None
 
     def integer(self, subject: Any, prop: NamedNode) -> int:
         value = self.one(subject, prop)
@@ -101,7 +101,7 @@ class _Graph:
         try:
             return int(value.value)
         except ValueError:
-            raise self.fail(subject, f"{_curie(prop)} {value.value!r} is not an integer") from None
+            raise self.fail(subject, f"{_curie(prop)} {shown(value.value)} is not an integer") from None
 
     def nodes(self, subject: Any, prop: NamedNode) -> list[NamedNode]:
         """Every value of ``prop``, each of which must be an IRI (a literal, blank node or quoted triple names the triple)."""
@@ -153,10 +153,10 @@ def from_triples(triples: Iterable[Triple], name: str | None = None, source: str
         raise FormatError(f"{source}: no tsm:Map in the RDF (is it a TSM?)")
     if name is None:
         if len(found) > 1:
-            raise FormatError(f"{source}: holds {len(found)} maps {sorted(found)}; name one")
+            raise FormatError(f"{source}: holds {len(found)} maps {shown(sorted(found), 200)}; name one")
         name = next(iter(found))
     elif name not in found:
-        raise FormatError(f"{source}: no map named {name!r} (maps: {sorted(found)})")
+        raise FormatError(f"{source}: no map named {shown(name)} (maps: {shown(sorted(found), 200)})")
     return _read_map(g, found[name], name)
 
 
