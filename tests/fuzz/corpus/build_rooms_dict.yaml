@@ -1,0 +1,3 @@
+topology: explore_topology.yaml
+rooms: {}
+detector: scannet-labels

@@ -1,0 +1,2 @@
+map: ../../data/topology/hub.yaml
+rooms: {}
