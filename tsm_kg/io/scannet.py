@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from tsm_kg.errors import SequenceError
-from tsm_kg.io.files import MAX_COORDINATE, read_text
+from tsm_kg.io.files import MAX_COORDINATE, read_text, shown
 from tsm_kg.io.files import read_bytes as read_file_bytes
 from tsm_kg.io.images import DEPTH_SCALE, cv2_module, decode_color, decode_depth, decode_ids, read_bytes, resize_nearest
 from tsm_kg.model.frame import Frame
@@ -116,10 +116,20 @@ _MATRIX_BYTES = 1 << 20
 
 
 def _numbers(path: Path, text: str) -> list[float]:
+    tokens = text.split()
     try:
-        return [float(tok) for tok in text.split()]
-    except ValueError as exc:
-        raise SequenceError(f"{path}: expected whitespace-separated numbers ({exc})") from None
+        return [float(tok) for tok in tokens]
+    except ValueError:
+        bad = next(tok for tok in tokens if not _is_float(tok))
+        raise SequenceError(f"{path}: expected whitespace-separated numbers, got {shown(bad)}") from None
+
+
+def _is_float(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
 
 
 def read_matrix4(path: str | os.PathLike[str]) -> np.ndarray:
@@ -181,7 +191,7 @@ def read_labels_tsv(path: str | os.PathLike[str]) -> dict[int, str]:
     header = [h.strip() for h in lines[0].split("\t")]
     missing = [c for c in ("id", "category") if c not in header]
     if missing:
-        raise SequenceError(f"{path}: missing column(s) {', '.join(missing)} in header {header}")
+        raise SequenceError(f"{path}: missing column(s) {', '.join(missing)} in header {shown(header)}")
     i_id, i_cat = header.index("id"), header.index("category")
     names: dict[int, str] = {}
     for n, line in enumerate(lines[1:], start=2):
@@ -193,7 +203,7 @@ def read_labels_tsv(path: str | os.PathLike[str]) -> dict[int, str]:
         try:
             label_id = int(cells[i_id])
         except ValueError:
-            raise SequenceError(f"{path}: line {n}: id {cells[i_id]!r} is not an integer") from None
+            raise SequenceError(f"{path}: line {n}: id {shown(cells[i_id])} is not an integer") from None
         names[label_id] = cells[i_cat].strip()
     return names
 
@@ -208,7 +218,7 @@ def read_timestamps(path: str | os.PathLike[str]) -> list[float]:
             try:
                 out.append(float(line))
             except ValueError:
-                raise SequenceError(f"{path}: line {n}: {line.strip()!r} is not a number") from None
+                raise SequenceError(f"{path}: line {n}: {shown(line.strip())} is not a number") from None
     return out
 
 
