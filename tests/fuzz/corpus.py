@@ -26,6 +26,7 @@ BIN = Path(sys.executable).parent
 #: ``ulimit -v`` of every command: 2 GB.
 LIMIT_BYTES = 2 << 30
 TIMEOUT_S = 120.0
+GNU_TIME = "/usr/bin/time"
 
 
 @dataclass
@@ -58,10 +59,15 @@ def run_cli_case(case: dict[str, Any], tmp: Path, *, limit_bytes: int = LIMIT_BY
         out.mkdir()
     args = [a.format(corpus=CORPUS, out=out, tmp=scratch) for a in case["args"]]
     prog = case.get("cmd", "tsm-kg")
-    stdout_path, stderr_path = tmp / "stdout", tmp / "stderr"
+    stdout_path, stderr_path, rss_path = tmp / "stdout", tmp / "stderr", tmp / "rss"
     env = dict(os.environ, TSM_KG_EMBEDDINGS="0", PYTHONWARNINGS="default")
+    command = [str(BIN / prog), *args]
+    # The rusage of a child counts the pages it shared with this (large) process before exec; GNU time,
+    # a small process, forks the command itself and reports the command's own peak.
+    if Path(GNU_TIME).exists():
+        command = [GNU_TIME, "-q", "-f", "%M", "-o", str(rss_path), *command]
     with open(stdout_path, "wb") as so, open(stderr_path, "wb") as se:
-        proc = subprocess.Popen([str(BIN / prog), *args], stdout=so, stderr=se, stdin=subprocess.DEVNULL,
+        proc = subprocess.Popen(command, stdout=so, stderr=se, stdin=subprocess.DEVNULL,
                                 preexec_fn=_limit(limit_bytes), env=env, cwd=tmp)
     deadline = time.monotonic() + TIMEOUT_S
     status, usage = 0, None
@@ -75,7 +81,11 @@ def run_cli_case(case: dict[str, Any], tmp: Path, *, limit_bytes: int = LIMIT_BY
             break
         time.sleep(0.02)
     proc.returncode = os.waitstatus_to_exitcode(status)
-    peak_mb = usage.ru_maxrss / 1024.0 if usage is not None else 0.0
+    peak_mb = usage.ru_maxrss / 1024.0 if usage is not None else 0.0  # an upper bound (see above)
+    try:
+        peak_mb = int(rss_path.read_text().split()[-1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
     stdout = stdout_path.read_text(errors="replace")
     stderr = stderr_path.read_text(errors="replace")
 
@@ -101,7 +111,7 @@ def run_cli_case(case: dict[str, Any], tmp: Path, *, limit_bytes: int = LIMIT_BY
         return result(f"message {case['message']!r} not in {line[:300]!r}")
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         return result(f"wrote {sorted(p.name for p in out.iterdir()) if out.is_dir() else out}")
-    leftovers = sorted(p.name for p in tmp.iterdir() if p.name not in ("out", "scratch", "stdout", "stderr"))
+    leftovers = sorted(p.name for p in tmp.iterdir() if p.name not in ("out", "scratch", "stdout", "stderr", "rss"))
     if leftovers:
         return result(f"left {leftovers} beside the output")
     if peak_mb * (1 << 20) > limit_bytes:

@@ -273,7 +273,9 @@ def _object(ctx: _Ctx, raw: Any) -> SceneObject:
 
 def _relation(ctx: _Ctx, raw: Any) -> Relation:
     raw = _dict(ctx, raw)
-    return Relation(
+    return _wrap(
+        ctx,
+        Relation,
         subject=_str(ctx.at("subject"), ctx.get(raw, "subject")),
         predicate=_str(ctx.at("predicate"), ctx.get(raw, "predicate")),
         object=_str(ctx.at("object"), ctx.get(raw, "object")),

@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from tsm_kg.errors import NoRouteError
+from tsm_kg.errors import MapError, NoRouteError
 from tsm_kg.model import TSM, Door, Room, TopoMap
 
 
@@ -68,6 +68,8 @@ def build_topomap(
     ann_path = Path(annotation_path)
     ann = annotation_io.read(ann_path)
     map_yaml = annotation_io.map_path(ann_path, ann)
+    if not os.path.lexists(map_yaml):
+        raise MapError(f"{ann_path}: map: {map_yaml}: cannot read map YAML: no such file")
     grid = load_map(map_yaml)
     source = str(ann_path)
     regions = close_doors(grid, ann, source)
