@@ -92,7 +92,7 @@ def main() -> int:
     tried, held = fuzz_readers(hostile, readers, args.examples, args.seed)
     broke = tried - held
     if not args.no_cli:
-        corpus = _load("tsm_fuzz_corpus", FUZZ / "corpus.py")
+        corpus = _load("tsm_fuzz_corpus", FUZZ / "cli_corpus.py")
         cases, ok = fuzz_cli(corpus, args.limit_gb)
         broke += cases - ok
     return 1 if broke else 0

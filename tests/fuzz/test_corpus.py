@@ -1,7 +1,7 @@
 """The hostile corpus through the real ``tsm-kg`` and ``tsm-ask`` processes under ``ulimit -v`` 2 GB.
 
 Every case: exit 2, one stderr line ``<prog>: error: ...`` with the expected words, no traceback, no warning,
-nothing written, no hang, under the limit (see ``tests/fuzz/corpus.py``). Two cases run at a time.
+nothing written, no hang, under the limit (see ``tests/fuzz/cli_corpus.py``). Two cases run at a time.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-_spec = importlib.util.spec_from_file_location("tsm_fuzz_corpus", Path(__file__).with_name("corpus.py"))
+_spec = importlib.util.spec_from_file_location("tsm_fuzz_corpus", Path(__file__).with_name("cli_corpus.py"))
 corpus = importlib.util.module_from_spec(_spec)
 sys.modules[_spec.name] = corpus  # dataclasses look their module up there
 _spec.loader.exec_module(corpus)
