@@ -76,10 +76,26 @@ def traversable(grid: OccupancyGrid, robot_radius: float = 0.0) -> np.ndarray:
         return free
     from scipy import ndimage
 
-    # Pad with a blocked border: the robot cannot leave the map.
-    padded = np.pad(free, 1, constant_values=False)
-    clearance = ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * grid.resolution
-    return free & (clearance > robot_radius)
+    # The distance transform takes about 24 bytes a cell (float64 distances, int32 indices), 2.4 GB
+    # for a 100 Mcell map, so it runs over strips of rows. A strip reaches `reach` rows beyond the rows it
+    # decides, and an obstacle within the radius is never farther than that, so the test below is exact;
+    # the blocked rows padded around a strip lie farther than the radius from every row it decides.
+    reach = int(math.ceil(robot_radius / grid.resolution)) + 1
+    height, width = free.shape
+    step = max(1, _STRIP_CELLS // max(width, 1))
+    out = np.zeros_like(free)
+    for top in range(0, height, step):
+        bottom = min(height, top + step)
+        a, b = max(0, top - reach), min(height, bottom + reach)
+        # Pad with a blocked border: the robot cannot leave the map.
+        padded = np.pad(free[a:b], 1, constant_values=False)
+        clearance = ndimage.distance_transform_edt(padded)[1 + top - a: 1 + bottom - a, 1:-1] * grid.resolution
+        out[top:bottom] = free[top:bottom] & (clearance > robot_radius)
+    return out
+
+
+#: Cells of one strip of :func:`traversable`'s distance transform (about 100 MB of work memory).
+_STRIP_CELLS = 4_000_000
 
 
 def path_lengths(
