@@ -366,3 +366,43 @@ def test_numbers_that_would_overflow_the_cell_arithmetic(tmp_path: Path, key: st
     _pgm(tmp_path / "map.pgm", [[255]])
     with pytest.raises(MapError, match=r"map\.yaml: " + message):
         load_map(_yaml(tmp_path, **{key: value}))
+
+
+def _oracle(s: int, full: int, negate: bool, occ: str, free: str, mode: str) -> int:
+    """map_server's rule for one sample in plain fractions: the reference the table is checked against."""
+    from fractions import Fraction
+
+    v = Fraction(255 * s, full)
+    if negate:
+        v = 255 - v
+    if mode == "raw":
+        if v > 100:
+            return U
+        p = v / 100
+    else:
+        p = (255 - v) / 255
+    if p > Fraction(occ):
+        return O
+    if p < Fraction(free):
+        return F
+    return U
+
+
+def test_classify_agrees_with_fractions_on_varied_inputs() -> None:
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    @settings(max_examples=150, deadline=None, derandomize=True, database=None)
+    @given(full=st.sampled_from([1, 7, 100, 255, 256, 765, 1000, 1020, 4095, 65535]),
+           negate=st.booleans(), mode=st.sampled_from(["trinary", "scale", "raw"]),
+           occ=st.sampled_from(["0.65", "0.8", "0.5", "0.196", "1.0", "0.0", "0.333"]),
+           free=st.sampled_from(["0.196", "0.2", "0.25", "0.0", "0.1", "0.5"]), data=st.data())
+    def check(full, negate, mode, occ, free, data):
+        if float(free) > float(occ):
+            free, occ = occ, free
+        samples = data.draw(st.lists(st.integers(0, full), min_size=1, max_size=30))
+        got = classify(np.array(samples), full=full, negate=negate, occupied_thresh=float(occ),
+                       free_thresh=float(free), mode=mode).tolist()
+        assert got == [_oracle(s, full, negate, occ, free, mode) for s in samples]
+
+    check()
