@@ -150,7 +150,7 @@ def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         evaluate_dir(out, tmp_path / "missing.json")
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
-    with pytest.raises(FormatError, match="bad.json: not a JSON truth file"):
+    with pytest.raises(FormatError, match="bad.json: not valid JSON"):
         evaluate_dir(out, bad)
     bad.write_text("[1, 2]")
     with pytest.raises(FormatError, match="a 'rooms' object"):
@@ -159,12 +159,13 @@ def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(FormatError, match="rooms.r1: needs a 'position'"):
         evaluate_dir(out, bad)
     (out / "report.json").write_text("{")
-    with pytest.raises(FormatError, match="report.json: not a JSON report"):
+    with pytest.raises(FormatError, match="report.json: not valid JSON"):
         evaluate_dir(out, truth)
     assert main(["evaluate", str(out), "--truth", str(tmp_path / "missing.json")]) == 2
-    assert "report.json: not a JSON report" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["evaluate", str(out), "--truth", str(truth), "--radius", "-1"])
+    assert "report.json: not valid JSON" in capsys.readouterr().err
+    assert main(["evaluate", str(out), "--truth", str(truth), "--radius", "-1"]) == 2
+    assert capsys.readouterr().err == ("tsm-kg: error: argument --radius: expected a finite number > 0 (metres), "
+                                       "got '-1'\n")
 
 
 def test_demo_ground_truth_scores_perfectly() -> None:

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -50,6 +51,9 @@ from tsm_kg.io.scannet import ScanNetSequence
 from tsm_kg.model import CoordinateFrame, TSM, Room, TopoMap
 
 __all__ = ["BuildResult", "build", "RoomJob", "LabelTable"]
+
+#: The files that mark a folder as a build (FORMATS.md 6): only such a folder is replaced without ``force``.
+BUILD_FILES = ("tsm.json", "tsm.ttl", "report.json")
 
 #: The per-room counters FORMATS.md 6 requires, in report order.
 REPORT_KEYS = ("frames", "no_pose", "blurry", "keyframes", "anchor_frames", "garbage_frames", "detections_kept",
@@ -119,6 +123,7 @@ def build(
     quiet: bool = False,
     word_similarity: Callable[[str, str], float] | None = None,
     door_frames: str = "side",
+    force: bool = False,
 ) -> BuildResult:
     """Build the TSM a configuration describes and write ``tsm.json``, ``tsm.ttl``, ``report.json`` to ``out_dir``.
 
@@ -140,6 +145,9 @@ def build(
     door_frames : {"side", "drop"}
         Exploration mode: whether frames inside a door zone stay with the
         room of their side of the door line or are left out.
+    force : bool
+        Replace ``out_dir`` even if it is a regular file or a folder that
+        holds none of :data:`BUILD_FILES`.
 
     Returns
     -------
@@ -150,17 +158,22 @@ def build(
     ConfigError
         The configuration is invalid, names a room the topology lacks, or a
         detector that does not exist.
+    OutputError
+        ``out_dir`` cannot be written (checked before any work) or must not
+        be replaced without ``force``.
     TsmError
         Any input error of the stages (annotation, map, sequence, log); the
         earlier ``out_dir`` is left untouched.
     """
     from tsm_kg.io import config as config_io
+    from tsm_kg.io.atomic import check_output
 
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ConfigError(f"jobs must be a whole number >= 1, got {jobs!r}")
     stages: dict[str, float] = {}
     notes: list[str] = []
     out = Path(out_dir)
+    check_output(out, "folder", force=force, ours=BUILD_FILES)  # before the work, not after it
     progress = not quiet
 
     t0 = time.perf_counter()
@@ -248,7 +261,7 @@ def build(
     report: dict[str, Any] = {"rooms": report_rooms, "stages": {}}
     if split_info is not None:
         report["split"] = split_info
-    files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails)
+    files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails, force=force)
     return BuildResult(out, tsm, report, files, notes)
 
 
@@ -389,7 +402,14 @@ def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
     # runs in a process that has decoded images or run a model before). Workers import the
     # pipeline once each; jobs and the word-similarity table travel pickled either way.
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=n, mp_context=context, initializer=_worker_init) as pool:
+    # When a build is stopped (SIGTERM, kill -9) the resource tracker frees the pool's semaphores
+    # and says so with a UserWarning on stderr, after our own line; it takes its -W options from
+    # sys.warnoptions when it starts, so this keeps that noise off the user's terminal.
+    quiet_tracker = "ignore:resource_tracker:UserWarning"
+    if quiet_tracker not in sys.warnoptions:
+        sys.warnoptions.append(quiet_tracker)
+    with ProcessPoolExecutor(max_workers=n, mp_context=context, initializer=_worker_init,
+                             initargs=(os.getpid(),)) as pool:
         # start the workers before this stage's progress bar exists
         pool.submit(os.getpid).result()
         sim = similarity()
@@ -400,14 +420,43 @@ def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
                     results[futures[future]] = future.result()
                     bar.update(1)
             except BaseException:
+                # an error, Ctrl-C or SIGTERM: stop the rooms still running now, not after they finish
                 for future in futures:
                     future.cancel()
+                _stop_workers(pool)
                 raise
     return results
 
 
-def _worker_init() -> None:
-    """One thread per worker for the numeric libraries: the workers already use the cores."""
+def _stop_workers(pool: Any) -> None:
+    terminate = getattr(pool, "terminate_workers", None)  # Python 3.14
+    if terminate is not None:
+        terminate()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            process.terminate()
+        except (OSError, ValueError, AttributeError):
+            pass
+
+
+def _die_with_parent(parent: int | None) -> None:
+    """Have the kernel kill this worker when its parent dies (``kill -9`` of a build included), on Linux."""
+    import signal
+
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # not Linux: workers end when their pipe to the parent closes
+        return
+    if parent is not None and os.getppid() != parent:
+        os._exit(1)  # the parent was gone before the signal was armed
+
+
+def _worker_init(parent: int | None = None) -> None:
+    """A worker that dies with its parent; one thread for the numeric libraries (the workers already use the cores)."""
+    _die_with_parent(parent)
     for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ.setdefault(name, "1")
     os.environ.setdefault("TOKENIZERS_PARALLELISM", "false")
@@ -486,14 +535,14 @@ def _label_rooms(tsm: TSM, grid: Any, notes: list[str]) -> TSM:
 
 
 def _write(tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path, t0: float, *,
-           grid: Any = None, thumbnails: dict[str, Any] | None = None) -> dict[str, Path]:
+           grid: Any = None, thumbnails: dict[str, Any] | None = None, force: bool = False) -> dict[str, Path]:
     from tsm_kg.io import tsmjson
     from tsm_kg.io.atomic import atomic_dir
     from tsm_kg.io.rdf.emit import serialize
     from tsm_kg.viz.html import write_html
     from tsm_kg.viz.pictures import write_pictures, write_thumbnails
 
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, force=force, ours=BUILD_FILES) as tmp:
         (tmp / "tsm.json").write_text(tsmjson.dumps(tsm), encoding="utf-8")
         (tmp / "tsm.ttl").write_bytes(serialize(tsm, "ttl"))
         # The pictures go into the same temporary folder, so they appear with the TSM or not at all.

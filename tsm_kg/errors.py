@@ -81,3 +81,7 @@ class DetectionsError(FormatError):
 
 class DsgError(FormatError):
     """A Spark-DSG scene graph file cannot be read or turned into a TSM: names the file and node."""
+
+
+class OutputError(TsmError):
+    """An output path cannot be written or must not be replaced: names the path and why."""

@@ -29,6 +29,7 @@ from typing import Any
 
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_write
+from tsm_kg.io.files import MAX_COORDINATE, MAX_JSON_BYTES, loads_json, read_text, shown
 from tsm_kg.model import CoordinateFrame, TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, TopoMap
 
 # --------------------------------------------------------------------------- writing
@@ -101,14 +102,28 @@ def write(tsm: TSM, path: str | os.PathLike[str]) -> None:
 class _Ctx:
     """Where a value came from, for messages: ``tsm.json: nodes.room_1.position``."""
 
-    def __init__(self, source: str, where: str = "") -> None:
+    __slots__ = ("source", "parent", "key")
+
+    def __init__(self, source: str, parent: _Ctx | None = None, key: str | int | None = None) -> None:
         self.source = source
-        self.where = where
+        self.parent = parent
+        self.key = key
+
+    @property
+    def where(self) -> str:
+        # built only for a message: a big file makes millions of contexts and fails at most once
+        parts = []
+        ctx: _Ctx | None = self
+        while ctx is not None and ctx.key is not None:
+            parts.append(ctx.key)
+            ctx = ctx.parent
+        out = ""
+        for key in reversed(parts):
+            out += f"[{key}]" if isinstance(key, int) else (f".{key}" if out else str(key))
+        return out
 
     def at(self, key: str | int) -> _Ctx:
-        part = f"[{key}]" if isinstance(key, int) else str(key)
-        sep = "" if not self.where or isinstance(key, int) else "."
-        return _Ctx(self.source, f"{self.where}{sep}{part}")
+        return _Ctx(self.source, self, key)
 
     def fail(self, message: str) -> FormatError:
         return FormatError(f"{self.source}: {self.where or 'top level'}: {message}")
@@ -147,6 +162,9 @@ def _num(ctx: _Ctx, value: Any) -> float:
         raise ctx.fail(f"expected a number, got {_kind(value)}")
     if not math.isfinite(value):
         raise ctx.fail(f"expected a finite number, got {value!r}")
+    if abs(value) > MAX_COORDINATE:
+        # positions, sizes and distances of a building; past it squares and sums could overflow
+        raise ctx.fail(f"{value!r} is beyond the limit of {MAX_COORDINATE:g} (docs/limits.md)")
     return float(value)
 
 
@@ -164,7 +182,13 @@ def _vec(ctx: _Ctx, value: Any, n: int) -> tuple[float, ...]:
 
 
 def _kind(value: Any) -> str:
-    return "null" if value is None else f"{type(value).__name__} {json.dumps(value)[:40]}"
+    if value is None:
+        return "null"
+    if isinstance(value, dict):
+        return "an empty object {}" if not value else f"an object of {len(value)} key(s)"
+    if isinstance(value, list):
+        return "an empty list []" if not value else f"a list of {len(value)} item(s)"
+    return f"{type(value).__name__} {json.dumps(value[:40] if isinstance(value, str) else value)[:40]}"
 
 
 def _wrap(ctx: _Ctx, build: Any, *args: Any, **kwargs: Any) -> Any:
@@ -192,7 +216,7 @@ def from_dict(data: Any, source: str = "tsm.json") -> TSM:
         elif kind == "door":
             doors[node_id] = _door(ctx, node_id, raw)
         else:
-            raise ctx.at("type").fail(f"expected 'room' or 'door', got {kind!r}")
+            raise ctx.at("type").fail(f"expected 'room' or 'door', got {shown(kind)}")
     edges_ctx = top.at("edges")
     edges = tuple(_edge(edges_ctx.at(i), e) for i, e in enumerate(_list(edges_ctx, top.get(data, "edges"))))
     name = _str(top.at("name"), top.get(data, "name", optional=True, default="tsm"))
@@ -249,7 +273,9 @@ def _object(ctx: _Ctx, raw: Any) -> SceneObject:
 
 def _relation(ctx: _Ctx, raw: Any) -> Relation:
     raw = _dict(ctx, raw)
-    return Relation(
+    return _wrap(
+        ctx,
+        Relation,
         subject=_str(ctx.at("subject"), ctx.get(raw, "subject")),
         predicate=_str(ctx.at("predicate"), ctx.get(raw, "predicate")),
         object=_str(ctx.at("object"), ctx.get(raw, "object")),
@@ -283,7 +309,7 @@ def _edge(ctx: _Ctx, raw: Any) -> Edge:
     raw = _dict(ctx, raw)
     behavior = _str(ctx.at("behavior"), ctx.get(raw, "behavior"))
     if behavior not in Behavior.__members__:
-        raise ctx.at("behavior").fail(f"expected ER, LR or CR, got {behavior!r}")
+        raise ctx.at("behavior").fail(f"expected ER, LR or CR, got {shown(behavior)}")
     return _wrap(
         ctx,
         Edge,
@@ -295,20 +321,12 @@ def _edge(ctx: _Ctx, raw: Any) -> Edge:
     )
 
 
-def loads(text: str, source: str = "tsm.json") -> TSM:
-    """Parse ``tsm.json`` text."""
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise FormatError(f"{source}: not valid JSON: {exc}") from None
-    return from_dict(data, source)
+def loads(text: str | bytes, source: str = "tsm.json") -> TSM:
+    """Parse ``tsm.json`` text (nesting deeper than 100 levels is an error, see :mod:`tsm_kg.io.files`)."""
+    return from_dict(loads_json(text, source), source)
 
 
 def read(path: str | os.PathLike[str]) -> TSM:
     """Read a ``tsm.json`` file; raise :class:`FormatError` naming the file and field on any fault."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(f"{p}: cannot read: {exc}") from None
-    return loads(text, str(p))
+    return loads(read_text(p, "tsm.json", limit=MAX_JSON_BYTES, missing="cannot read: no such file"), str(p))

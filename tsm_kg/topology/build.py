@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from tsm_kg.errors import MapError, NoRouteError
 from tsm_kg.model import TSM, Door, Room, TopoMap
 
 
@@ -67,6 +68,8 @@ def build_topomap(
     ann_path = Path(annotation_path)
     ann = annotation_io.read(ann_path)
     map_yaml = annotation_io.map_path(ann_path, ann)
+    if not os.path.lexists(map_yaml):
+        raise MapError(f"{ann_path}: map: {map_yaml}: cannot read map YAML: no such file")
     grid = load_map(map_yaml)
     source = str(ann_path)
     regions = close_doors(grid, ann, source)
@@ -74,7 +77,10 @@ def build_topomap(
     rooms = {r.id: Room(r.id, r.label, (float(r.position[0]), float(r.position[1]))) for r in ann.rooms}
     doors: dict[str, Door] = {d.id: make_door(d, door_rooms[d.id], ann.door_point_spacing) for d in ann.doors}
     mask = traversable(grid, robot_radius)
-    edges = build_edges(grid, regions, rooms, doors, mask, robot_radius=robot_radius, progress=progress)
+    try:
+        edges = build_edges(grid, regions, rooms, doors, mask, robot_radius=robot_radius, progress=progress)
+    except NoRouteError as exc:  # name the annotation whose nodes cannot be joined
+        raise NoRouteError(f"{source}: {exc}") from None
     base = Path(out_dir) if out_dir is not None else ann_path.parent
     map_ref = Path(os.path.relpath(map_yaml.absolute(), base.absolute())).as_posix()
     return TSM(TopoMap(rooms, doors, edges), name=name, map=map_ref)
