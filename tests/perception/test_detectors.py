@@ -173,7 +173,7 @@ def test_torch_detector_rigged_output_by_hand(tmp_path, torch):
         x0, y0, x1, y1 = d.box
         assert (x1 - x0 in (8.0, 16.0) or x0 == 0 or x1 == 32) and (y1 - y0 in (8.0, 16.0) or y0 == 0 or y1 == 32)
     # NMS at 0.5: no two kept boxes overlap more than that
-    from tsm_kg.perception.sdr import box_iou
+    from tsm_kg.boxes import box_iou
 
     iou = box_iou([d.box for d in out.detections], [d.box for d in out.detections])
     assert (iou[~np.eye(len(iou), dtype=bool)] <= 0.5).all()
@@ -187,18 +187,6 @@ def test_roi_align_on_a_ramp(torch):
     out = roi_align(feat, torch.tensor([[2.0, 1.0, 10.0, 5.0]]), size=2, scale=1.0, sampling_ratio=2)
     # bins span x 2-6 and 6-10; samples at 3, 5 and 7, 9
     assert out.shape == (1, 1, 2, 2) and out[0, 0].tolist() == [[4.0, 8.0], [4.0, 8.0]]
-
-
-def test_box_nms_torch_matches_sdr(torch):
-    from tsm_kg.perception.detectors.torchvision_model import box_nms
-    from tsm_kg.perception.sdr import nms
-
-    rng = np.random.default_rng(0)
-    xy = rng.uniform(0, 50, (40, 2))
-    boxes = np.concatenate([xy, xy + rng.uniform(5, 20, (40, 2))], axis=1)
-    scores = rng.uniform(0, 1, 40)
-    got = box_nms(torch.tensor(boxes, dtype=torch.float64), torch.tensor(scores), 0.4).tolist()
-    assert got == nms(boxes, scores, 0.4).tolist()
 
 
 def test_torch_detector_errors(tmp_path, torch):

@@ -1,4 +1,4 @@
-"""SDR: NMS, the ignore list, relation voting, the relation prior (eqs. 18-19), Visual Genome priors."""
+"""SDR: the ignore list, relation voting, the relation prior (eqs. 18-19), Visual Genome priors."""
 
 from __future__ import annotations
 
@@ -14,13 +14,11 @@ from tsm_kg.perception.sdr import (
     DEFAULT_IGNORE,
     PredicateStats,
     RelationPrior,
-    box_iou,
     build_prior_from_vg,
     default_prior,
     filter_detections,
     gaussian,
     load_prior,
-    nms,
     pixel_distance,
     prior_filter,
     save_prior,
@@ -30,34 +28,6 @@ from tsm_kg.perception.sdr import (
 
 def det(box, label, score=1.0):
     return Detection(tuple(float(x) for x in box), ((label, score),))
-
-
-# --------------------------------------------------------------------------- NMS
-
-
-def test_iou_by_hand():
-    # 10x10 boxes shifted by 5: intersection 50, union 150.
-    assert box_iou([[0, 0, 10, 10]], [[5, 0, 15, 10]])[0, 0] == pytest.approx(1 / 3)
-    assert box_iou([[0, 0, 10, 10]], [[0, 0, 10, 10]])[0, 0] == 1.0
-    assert box_iou([[0, 0, 1, 1]], [[1, 0, 2, 1]])[0, 0] == 0.0
-
-
-def test_nms_keeps_best_and_disjoint():
-    boxes = np.array([[0, 0, 10, 10], [1, 1, 11, 11], [20, 0, 30, 10], [21, 0, 31, 10]], float)
-    scores = np.array([0.5, 0.9, 0.4, 0.3])
-    # box 1 (0.9) suppresses box 0 (IoU 81/119 = 0.68); box 2 suppresses box 3 (IoU 0.82).
-    assert nms(boxes, scores, 0.5).tolist() == [1, 2]
-    # With a threshold above both overlaps nothing is suppressed.
-    assert nms(boxes, scores, 0.9).tolist() == [1, 0, 2, 3]
-
-
-def test_nms_tie_keeps_earlier_box():
-    boxes = np.array([[0, 0, 10, 10], [0, 0, 10, 10]], float)
-    assert nms(boxes, np.array([0.7, 0.7]), 0.5).tolist() == [0]
-
-
-def test_nms_empty():
-    assert nms(np.zeros((0, 4)), np.zeros(0)).tolist() == []
 
 
 # --------------------------------------------------------------------------- object filter

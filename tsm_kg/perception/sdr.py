@@ -2,7 +2,7 @@
 
 SDR cleans the detector's output at three places:
 
-1. *region proposals*: non-maximum suppression (:func:`nms`) deletes boxes
+1. *region proposals*: non-maximum suppression (:func:`tsm_kg.boxes.nms`) deletes boxes
    that repeat a better-scored box;
 2. *object recognition*: detections below the object threshold and
    detections of ignored classes (floor, wall, ceiling and the paper's road,
@@ -28,9 +28,6 @@ photos applies to ScanNet's 1296x968 frames.
 
 Examples
 --------
->>> boxes = np.array([[0, 0, 10, 10], [1, 1, 11, 11], [20, 20, 30, 30]], float)
->>> nms(boxes, np.array([0.9, 0.8, 0.7]), 0.5).tolist()
-[0, 2]
 >>> vote_relations([("a", "on", "b", 1.0), ("a", "on", "b", 1.0), ("a", "near", "b", 1.0)])
 [('a', 'on', 'b', 1.0)]
 """
@@ -48,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from tsm_kg.boxes import nms
 from tsm_kg.errors import FormatError
 from tsm_kg.perception.detection import Detection, FrameDetections
 from tsm_kg.resources import package_file
@@ -57,8 +55,6 @@ __all__ = [
     "DEFAULT_PRIOR_PATH",
     "PredicateStats",
     "RelationPrior",
-    "box_iou",
-    "nms",
     "filter_detections",
     "vote_relations",
     "prior_filter",
@@ -102,47 +98,6 @@ def normalize_label(name: str) -> str:
 def normalize_predicate(name: str) -> str:
     """Lower-case a predicate and join its words with ``_``: ``"Next to"`` -> ``"next_to"``."""
     return "_".join(str(name).lower().replace("_", " ").split())
-
-
-# --------------------------------------------------------------------------- boxes
-
-
-def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Intersection over union of every box of ``a`` (N, 4) with every box of ``b`` (M, 4) -> (N, M).
-
-    >>> box_iou(np.array([[0, 0, 2, 2]]), np.array([[1, 0, 3, 2], [5, 5, 6, 6]])).round(3).tolist()
-    [[0.333, 0.0]]
-    """
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    iw = np.clip(np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
-    ih = np.clip(np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
-    inter = iw * ih
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    union = area_a[:, None] + area_b[None, :] - inter
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
-
-
-def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float = 0.5) -> np.ndarray:
-    """Greedy non-maximum suppression [42]: indices of the boxes kept, best score first.
-
-    A box is deleted when its IoU with a better-scored kept box exceeds
-    ``iou_threshold``. Equal scores keep the earlier box.
-    """
-    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    scores = np.asarray(scores, dtype=np.float64).ravel()
-    order = np.argsort(-scores, kind="stable")
-    keep: list[int] = []
-    suppressed = np.zeros(len(boxes), dtype=bool)
-    iou = box_iou(boxes, boxes)
-    for i in order:
-        if suppressed[i]:
-            continue
-        keep.append(int(i))
-        suppressed |= iou[i] > iou_threshold
-    return np.array(keep, dtype=np.int64)
 
 
 def filter_detections(

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tsm_kg.boxes import box_iou
 from tsm_kg.sgg.predict import PROTOCOLS, Prediction
 
 __all__ = ["GroundTruth", "Recall", "triplets", "evaluate_predictions", "FrequencyBaseline", "Prediction"]
@@ -71,15 +72,6 @@ class Recall:
         return f"{_PROTOCOL_NAMES[self.protocol]} {self.kind}@{self.k} ({mode}) = {self.value:.4f} on {self.images} images"
 
 
-def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    a, b = np.asarray(a, float).reshape(-1, 4), np.asarray(b, float).reshape(-1, 4)
-    iw = np.clip(np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
-    ih = np.clip(np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
-    inter = iw * ih
-    area = lambda x: np.clip(x[:, 2] - x[:, 0], 0, None) * np.clip(x[:, 3] - x[:, 1], 0, None)  # noqa: E731
-    return inter / np.maximum(area(a)[:, None] + area(b)[None] - inter, 1e-9)
-
-
 def triplets(pred: Prediction, constraint: bool) -> tuple[np.ndarray, np.ndarray]:
     """Predicted triplets ``(pair index, predicate)`` (T, 2) and scores (T,), best first (stable)."""
     P = len(pred.pairs)
@@ -108,7 +100,7 @@ def _hits(pred: Prediction, gt: GroundTruth, constraint: bool, k: int) -> np.nda
     trip = trip[:k]
     if len(trip) == 0 or len(rels) == 0:
         return hit
-    overlap = _iou(pred.boxes, gt.boxes) >= 0.5  # (N_pred, N_gt)
+    overlap = box_iou(pred.boxes, gt.boxes) >= 0.5  # (N_pred, N_gt)
     same = pred.labels[:, None] == np.asarray(gt.labels)[None, :]
     ok = overlap & same
     s, o = pred.pairs[trip[:, 0], 0], pred.pairs[trip[:, 0], 1]

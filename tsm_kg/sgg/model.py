@@ -70,6 +70,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from tsm_kg.boxes import box_iou, nms
 from tsm_kg.errors import ModelError
 
 __all__ = [
@@ -78,10 +79,8 @@ __all__ = [
     "FNet",
     "RelateOutput",
     "roi_align",
-    "box_iou",
     "union_boxes",
     "cluster_subgraphs",
-    "nms",
     "save_checkpoint",
     "load_checkpoint",
 ]
@@ -161,43 +160,10 @@ class FNetConfig:
 # --------------------------------------------------------------------------- box helpers
 
 
-def box_iou(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """IoU matrix (len(a), len(b)) of ``(x0, y0, x1, y1)`` boxes.
-
-    >>> box_iou(torch.tensor([[0.0, 0, 2, 2]]), torch.tensor([[1.0, 0, 3, 2], [5.0, 5, 6, 6]]))
-    tensor([[0.3333, 0.0000]])
-    """
-    area_a = (a[:, 2] - a[:, 0]).clamp(min=0) * (a[:, 3] - a[:, 1]).clamp(min=0)
-    area_b = (b[:, 2] - b[:, 0]).clamp(min=0) * (b[:, 3] - b[:, 1]).clamp(min=0)
-    iw = (torch.minimum(a[:, None, 2], b[None, :, 2]) - torch.maximum(a[:, None, 0], b[None, :, 0])).clamp(min=0)
-    ih = (torch.minimum(a[:, None, 3], b[None, :, 3]) - torch.maximum(a[:, None, 1], b[None, :, 1])).clamp(min=0)
-    inter = iw * ih
-    return inter / (area_a[:, None] + area_b[None] - inter).clamp(min=1e-9)
-
-
 def union_boxes(boxes: torch.Tensor, pairs: torch.Tensor) -> torch.Tensor:
     """The smallest box holding both boxes of each pair ``(i, j)`` (step 2's edge regions)."""
     a, b = boxes[pairs[:, 0]], boxes[pairs[:, 1]]
     return torch.cat([torch.minimum(a[:, :2], b[:, :2]), torch.maximum(a[:, 2:], b[:, 2:])], dim=1)
-
-
-def nms(boxes: torch.Tensor, scores: torch.Tensor, iou: float) -> torch.Tensor:
-    """Greedy non-maximum suppression: indices of the kept boxes, best first.
-
-    >>> nms(torch.tensor([[0.0, 0, 10, 10], [1, 1, 10, 10], [20, 20, 30, 30]]), torch.tensor([0.9, 0.8, 0.7]), 0.5)
-    tensor([0, 2])
-    """
-    if len(boxes) == 0:
-        return torch.zeros(0, dtype=torch.long)
-    order = torch.argsort(scores, descending=True, stable=True)
-    overlap = box_iou(boxes[order], boxes[order])
-    alive = torch.ones(len(order), dtype=torch.bool)
-    keep = []
-    for r in range(len(order)):
-        if alive[r]:
-            keep.append(r)
-            alive &= overlap[r] <= iou
-    return order[torch.tensor(keep, dtype=torch.long)]
 
 
 def cluster_subgraphs(unions: torch.Tensor, scores: torch.Tensor, iou: float) -> tuple[torch.Tensor, torch.Tensor]:

@@ -22,8 +22,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from tsm_kg.boxes import nms
 from tsm_kg.errors import ConfigError
-from tsm_kg.sgg.model import FNet, nms
+from tsm_kg.sgg.model import FNet
 
 __all__ = ["PROTOCOLS", "Prediction", "predict"]
 

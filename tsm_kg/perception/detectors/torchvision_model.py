@@ -63,6 +63,7 @@ from typing import Any
 
 import numpy as np
 
+from tsm_kg.boxes import nms
 from tsm_kg.errors import ModelError
 from tsm_kg.perception.detection import Detection, FrameDetections
 from tsm_kg.perception.detectors.base import register
@@ -103,29 +104,6 @@ def _torch():
     except ImportError as exc:  # pragma: no cover - torch is a perception dependency
         raise ModelError(f"the torch-rcnn detector needs torch: {exc}") from exc
     return torch
-
-
-def box_nms(boxes, scores, iou: float):
-    """Greedy NMS in torch: indices of the kept boxes, best first (the torchvision ``nms`` contract)."""
-    torch = _torch()
-    if boxes.numel() == 0:
-        return torch.zeros(0, dtype=torch.long)
-    order = torch.argsort(scores, descending=True, stable=True)
-    boxes = boxes[order]
-    x0, y0, x1, y1 = boxes.unbind(1)
-    area = (x1 - x0).clamp(min=0) * (y1 - y0).clamp(min=0)
-    iw = (torch.minimum(x1[:, None], x1[None]) - torch.maximum(x0[:, None], x0[None])).clamp(min=0)
-    ih = (torch.minimum(y1[:, None], y1[None]) - torch.maximum(y0[:, None], y0[None])).clamp(min=0)
-    inter = iw * ih
-    overlap = inter / (area[:, None] + area[None] - inter).clamp(min=1e-9)
-    suppressed = torch.zeros(len(boxes), dtype=torch.bool)
-    keep = []
-    for i in range(len(boxes)):
-        if suppressed[i]:
-            continue
-        keep.append(i)
-        suppressed |= overlap[i] > iou
-    return order[torch.tensor(keep, dtype=torch.long)]
 
 
 def decode(deltas, anchors, weights=(1.0, 1.0, 1.0, 1.0)):
@@ -230,7 +208,7 @@ def _module_class():
             scores = objectness[top]
             big = ((props[:, 2] - props[:, 0]) >= cfg["min_box"]) & ((props[:, 3] - props[:, 1]) >= cfg["min_box"])
             props, scores = props[big], scores[big]
-            keep = box_nms(props, scores, cfg["rpn_nms_iou"])[: cfg["rpn_post_nms"]]
+            keep = nms(props, scores, cfg["rpn_nms_iou"])[: cfg["rpn_post_nms"]]
             props = props[keep]
             pooled = roi_align(feat, props, cfg["roi_size"], 1.0 / self.stride, cfg["sampling_ratio"])
             x = torch.relu(self.fc7(torch.relu(self.fc6(pooled.flatten(1)))))
@@ -248,7 +226,7 @@ def _module_class():
             keep = []
             for c in torch.unique(cls).tolist():
                 idx = torch.nonzero(cls == c).reshape(-1)
-                keep.append(idx[box_nms(boxes[idx], best[idx], cfg["box_nms_iou"])])
+                keep.append(idx[nms(boxes[idx], best[idx], cfg["box_nms_iou"])])
             if not keep:
                 return torch.zeros((0, 4)), torch.zeros(0, dtype=torch.long), torch.zeros((0, cfg["num_classes"]))
             keep_t = torch.cat(keep)
