@@ -20,7 +20,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _priors(args: argparse.Namespace) -> int:
-    from tsm_kg.perception.sdr import build_prior_from_vg, save_prior
+    from tsm_kg.perception.prior import build_prior_from_vg, save_prior
 
     prior = build_prior_from_vg(args.vg, min_count=args.min_count)
     save_prior(prior, args.output)

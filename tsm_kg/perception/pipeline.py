@@ -34,7 +34,8 @@ from tsm_kg.perception.detectors.base import Detector, get_detector
 from tsm_kg.perception.global_graph import GlobalSceneGraph
 from tsm_kg.perception.local_graph import build_local_graph
 from tsm_kg.perception.relations import ObjectBox, RelationParams, combine_relations, geometric_relations
-from tsm_kg.perception.sdr import DEFAULT_IGNORE, default_prior, filter_detections, load_prior, prior_filter, vote_relations
+from tsm_kg.perception.prior import default_prior, load_prior
+from tsm_kg.perception.sdr import DEFAULT_IGNORE, filter_detections, prior_filter, vote_relations
 
 __all__ = ["PerceptionParams", "build_room_graph"]
 

@@ -60,6 +60,9 @@ __all__ = [
     "ImageAnnotation",
     "normalize_name",
     "load_visual_genome",
+    "object_name",
+    "read_relationships",
+    "VGRelationship",
     "make_synthetic_vg",
     "SYNTHETIC_OBJECTS",
     "SYNTHETIC_PREDICATES",
@@ -197,11 +200,121 @@ def _image_id(entry: Any, where: str) -> int:
     return value
 
 
-def _object_name(obj: dict[str, Any]) -> str:
+def object_name(obj: Any) -> str | None:
+    """The name of a Visual Genome object or relationship end: the first of ``names``, else ``name``, else None.
+
+    Every reader of Visual Genome in the package (the SGG data here, the
+    relation prior of :mod:`tsm_kg.perception.prior`) names objects this way.
+
+    >>> object_name({"names": ["shirt", "top"], "name": "tee"}), object_name({"name": "tee"}), object_name({})
+    ('shirt', 'tee', None)
+    """
+    if not isinstance(obj, dict):
+        return None
     names = obj.get("names")
     if isinstance(names, list) and names:
         return str(names[0])
-    return str(obj.get("name", ""))
+    name = obj.get("name")
+    return None if name is None else str(name)
+
+
+def _object_name(obj: dict[str, Any]) -> str:
+    return object_name(obj) or ""
+
+
+def _has_box(obj: Any) -> bool:
+    try:
+        return isinstance(obj, dict) and all(np.isfinite(float(obj[k])) for k in ("x", "y", "w", "h"))
+    except (KeyError, TypeError, ValueError):
+        return False
+
+
+@dataclass(frozen=True)
+class VGRelationship:
+    """One relationship of ``relationships.json`` with both ends resolved to a name and a box.
+
+    ``subject`` and ``object`` are the end records (dicts) that carry the
+    name and the box: the end itself when it gives both, else the object of
+    the same id elsewhere in ``relationships.json`` or in ``objects.json``.
+    """
+
+    image_id: int
+    index: int
+    predicate: str
+    subject: dict[str, Any]
+    object: dict[str, Any]
+
+
+def read_relationships(folder: str | os.PathLike[str]) -> list[VGRelationship]:
+    """Every relationship of a Visual Genome folder's ``relationships.json``, ends resolved.
+
+    An end that gives only its ``object_id`` (or ``id``) is resolved from an
+    end of the same id given in full anywhere in ``relationships.json``, else
+    from ``objects.json`` (read only when needed, and only if present).
+
+    Raises
+    ------
+    VGFormatError
+        ``relationships.json`` is missing or not a list of images; a
+        relationship lacks ``predicate``, ``subject`` or ``object``; an end
+        has no name or box and nothing resolves it.
+    """
+    folder = Path(folder)
+    rel_path = folder / "relationships.json"
+    images = _load_json(rel_path)
+    if not isinstance(images, list):
+        raise VGFormatError(f"Visual Genome file {rel_path} must hold a JSON list, got {type(images).__name__}")
+
+    def full(end: Any) -> bool:
+        return object_name(end) is not None and _has_box(end)
+
+    def key(end: Any) -> Any:
+        return end.get("object_id", end.get("id")) if isinstance(end, dict) else None
+
+    inline: dict[Any, dict[str, Any]] = {}
+    for image in images:
+        for rel in image.get("relationships", ()) if isinstance(image, dict) else ():
+            for end in (rel.get("subject"), rel.get("object")) if isinstance(rel, dict) else ():
+                if full(end) and key(end) is not None:
+                    inline.setdefault(key(end), end)
+    by_id: dict[Any, dict[str, Any]] | None = None
+    out: list[VGRelationship] = []
+    for n_img, image in enumerate(images):
+        if not isinstance(image, dict) or not isinstance(image.get("relationships"), list):
+            raise VGFormatError(f"{rel_path}: image entry {n_img} has no 'relationships' list")
+        iid = _image_id(image, str(rel_path))
+        for n_rel, rel in enumerate(image["relationships"]):
+            where = f"{rel_path}: image {iid} relationship {n_rel}"
+            if not isinstance(rel, dict) or "predicate" not in rel or not isinstance(rel.get("subject"), dict) \
+                    or not isinstance(rel.get("object"), dict):  # fmt: skip
+                raise VGFormatError(f"{where} needs 'predicate', 'subject' and 'object'")
+            ends = []
+            for end in (rel["subject"], rel["object"]):
+                if not full(end):
+                    if key(end) in inline:
+                        end = inline[key(end)]
+                    else:
+                        if by_id is None:
+                            by_id = _objects_by_id(folder / "objects.json")
+                        end = by_id.get(key(end), end)
+                if not full(end):
+                    raise VGFormatError(f"{where}: an end has no name or box, and objects.json does not resolve it")
+                ends.append(end)
+            out.append(VGRelationship(iid, n_rel, str(rel["predicate"]), ends[0], ends[1]))
+    return out
+
+
+def _objects_by_id(path: Path) -> dict[Any, dict[str, Any]]:
+    """``objects.json``'s objects by id ({} when the file is absent)."""
+    if not path.is_file():
+        return {}
+    doc = _load_json(path)
+    out: dict[Any, dict[str, Any]] = {}
+    for image in doc if isinstance(doc, list) else ():
+        for obj in image.get("objects", ()) if isinstance(image, dict) else ():
+            if isinstance(obj, dict) and obj.get("object_id", obj.get("id")) is not None:
+                out.setdefault(obj.get("object_id", obj.get("id")), obj)
+    return out
 
 
 def _box(obj: dict[str, Any], where: str) -> tuple[float, float, float, float]:
@@ -251,12 +364,13 @@ def load_visual_genome(folder: str | os.PathLike[str], vocab: Vocabulary | None 
     wanted = None if image_ids is None else set(image_ids)
     meta = _load_json(folder / "image_data.json")
     objects = _load_json(folder / "objects.json")
-    rels = _load_json(folder / "relationships.json")
-    for name, doc in (("image_data.json", meta), ("objects.json", objects), ("relationships.json", rels)):
+    for name, doc in (("image_data.json", meta), ("objects.json", objects)):
         if not isinstance(doc, list):
             raise VGFormatError(f"Visual Genome file {folder / name} must hold a JSON list, got {type(doc).__name__}")
     objs_by_image = {_image_id(e, str(folder / "objects.json")): e.get("objects", []) for e in objects}
-    rels_by_image = {_image_id(e, str(folder / "relationships.json")): e.get("relationships", []) for e in rels}
+    rels_by_image: dict[int, list[VGRelationship]] = {}
+    for rel in read_relationships(folder):
+        rels_by_image.setdefault(rel.image_id, []).append(rel)
     out = []
     for entry in meta:
         iid = _image_id(entry, str(folder / "image_data.json"))
@@ -286,10 +400,8 @@ def load_visual_genome(folder: str | os.PathLike[str], vocab: Vocabulary | None 
         triples: dict[tuple[int, int, int], None] = {}
         rwhere = f"{folder / 'relationships.json'} image {iid}"
         for rel in rels_by_image.get(iid, []):
-            if not isinstance(rel, dict) or not isinstance(rel.get("subject"), dict) or not isinstance(rel.get("object"), dict):
-                raise VGFormatError(f"{rwhere}: relationship without 'subject' and 'object' objects: {str(rel)[:80]}")
-            p = vocab.predicate_index(str(rel.get("predicate", "")))
-            s, o = add(rel["subject"], rwhere), add(rel["object"], rwhere)
+            p = vocab.predicate_index(rel.predicate)
+            s, o = add(rel.subject, rwhere), add(rel.object, rwhere)
             if p is not None and s is not None and o is not None and s != o:
                 triples[(s, p, o)] = None
         if not boxes:

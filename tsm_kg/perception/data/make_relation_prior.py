@@ -6,7 +6,7 @@ Visual Genome cannot be downloaded on the machine this project was built
 on, so the default prior is *not* counted from it. It encodes, for common
 indoor class pairs, which predicates a person expects and where the two
 boxes' centres lie relative to each other (``d_pixel``: centre distance over
-the union-box diagonal, see :func:`tsm_kg.perception.sdr.pixel_distance`):
+the union-box diagonal, see :func:`tsm_kg.perception.prior.pixel_distance`):
 
 - a small object *on* a support (cup on table): the small box sits inside
   the top half of the support's box, d about 0.30;
@@ -22,7 +22,7 @@ file with one counted from data with ``tsm-kg priors --vg DIR -o prior.json``.
 from __future__ import annotations
 
 
-from tsm_kg.perception.sdr import PredicateStats, RelationPrior, save_prior
+from tsm_kg.perception.prior import PredicateStats, RelationPrior, save_prior
 from tsm_kg.resources import package_file
 
 ON = ("on", 0.30, 0.12)
