@@ -268,3 +268,37 @@ def test_prefetch_raises_user_errors_in_the_caller(tmp_path):
         for f in seq:
             seen.append(f.index)
     assert seen == [0, 1, 2]
+
+
+def test_depth_smaller_than_its_intrinsics_say_is_an_error(tmp_path):
+    with ScanNetWriter(tmp_path, KC, KD) as w:
+        w.write(0, _color(0), _depth(0), _pose(0))
+        w.write(1, _color(1), np.full((12, 16), 1.0), _pose(1))  # half the size intrinsic_depth describes
+    seq = ScanNetSequence(tmp_path, prefetch=0)
+    frames = seq.frames()
+    assert next(frames).index == 0
+    with pytest.raises(SequenceError, match=r"depth/1.png: image is 16x12 but .*intrinsic_depth.txt puts the "
+                                            r"principal point at \(15.5, 11.5\), which implies about 32x24"):
+        next(frames)
+
+
+def test_colour_at_another_resolution_than_its_intrinsics_is_an_error(tmp_path):
+    with ScanNetWriter(tmp_path, intrinsics(60.0, 60.0, 63.5, 47.5), KD) as w:  # intrinsics of a 128x96 camera
+        w.write(0, _color(0), _depth(0), _pose(0))
+    with pytest.raises(SequenceError, match=r"color/0.jpg: image is 64x48 but .*intrinsic_color.txt"):
+        list(ScanNetSequence(tmp_path))
+
+
+def test_lazy_labels_are_read_on_demand_at_colour_size(tmp_path):
+    labels = np.zeros((24, 32), np.uint16)
+    labels[5:10, 4:8] = 7
+    with ScanNetWriter(tmp_path, KC, KD, label_names={7: "chair"}) as w:
+        for i in range(3):
+            w.write(i, _color(i), _depth(i), _pose(i), labels=labels, instances=(labels > 0).astype(np.uint16) * 3)
+    seq = ScanNetSequence(tmp_path, lazy_labels=True)
+    frames = list(seq)
+    assert [(f.labels, f.instances) for f in frames] == [(None, None)] * 3
+    lab, inst = seq.label_images(2, frames[2].color_size)
+    assert lab.shape == inst.shape == (48, 64) and int((lab == 7).sum()) == 4 * 5 * 4
+    assert np.array_equal(inst > 0, lab == 7) and seq.label_path(2).name == "2.png"
+    assert seq.label_path(9) is None

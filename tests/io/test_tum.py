@@ -14,13 +14,13 @@ def _make(root, rgb_t, depth_t, gt_t, name="rgbd_dataset_freiburg2_desk"):
     (seq / "depth").mkdir()
     rgb_lines = ["# color images", "# file: 'x.bag'", "# timestamp filename"]
     for t in rgb_t:
-        img = np.full((48, 64, 3), 90, np.uint8)
+        img = np.full((480, 640, 3), 90, np.uint8)
         img[:, :, 2] = int(t * 100) % 256  # blue channel tells frames apart
         cv2.imwrite(str(seq / "rgb" / f"{t:.6f}.png"), img[:, :, ::-1])
         rgb_lines.append(f"{t:.6f} rgb/{t:.6f}.png")
     depth_lines = ["# depth maps"]
     for t in depth_t:
-        cv2.imwrite(str(seq / "depth" / f"{t:.6f}.png"), np.full((48, 64), 5000 + int(t * 1000), np.uint16))
+        cv2.imwrite(str(seq / "depth" / f"{t:.6f}.png"), np.full((480, 640), 5000 + int(t * 1000), np.uint16))
         depth_lines.append(f"{t:.6f} depth/{t:.6f}.png")
     gt_lines = ["# ground truth trajectory", "# timestamp tx ty tz qx qy qz qw"]
     for t in gt_t:
@@ -106,3 +106,9 @@ def test_errors_name_the_file(tmp_path):
     (seq_dir / "depth.txt").unlink()
     with pytest.raises(SequenceError, match=r"depth.txt: file not found"):
         TumSequence(seq_dir)
+
+
+def test_images_at_another_resolution_than_the_intrinsics_are_an_error(tmp_path):
+    seq = TumSequence(_make(tmp_path, [1.0], [1.0], [1.0]), camera_intrinsics=(50.0, 50.0, 15.5, 11.5))
+    with pytest.raises(SequenceError, match=r"rgb/1.000000.png: image is 640x480 but camera_intrinsics .* about 32x24"):
+        list(seq)

@@ -8,7 +8,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tsm_kg.errors import ConfigError, ModelError
+from tsm_kg.errors import ConfigError, ModelError, SequenceError
+from tsm_kg.io.scannet import SequenceWarning
 from tsm_kg.perception.detection import Detection, FrameDetections
 from tsm_kg.perception.detectors import get_detector, known_detectors
 
@@ -47,14 +48,30 @@ def test_scannet_labels_one_detection_per_instance():
     inst[3:6, 4:8], lab[3:6, 4:8] = 9, 7  # a table, one pixel of it mislabelled as chair
     lab[5, 7] = 5
     inst[5, 0], lab[5, 0] = 4, 0  # an instance without a label: unannotated, dropped
-    det = get_detector("scannet-labels", label_names={5: "chair"}, stride=1)
+    det = get_detector("scannet-labels", label_names={5: "chair", 7: "table"}, stride=1)
     out = det.detect(frame(2, inst, lab))
     assert out.frame_index == 2
     assert [(d.box, d.labels, d.instance, int(d.mask.sum())) for d in out.detections] == [
         ((0.0, 0.0, 3.0, 2.0), (("chair", 1.0),), 3, 6),
-        ((4.0, 3.0, 8.0, 6.0), (("label_7", 1.0),), 9, 12),  # majority label 7; no name -> label_7
+        ((4.0, 3.0, 8.0, 6.0), (("table", 1.0),), 9, 12),  # the majority label 7 wins over one pixel of 5
     ]
     assert out.detections[1].mask.shape == (6, 8) and out.detections[1].mask[3, 4]
+    assert out.rejected == {}
+
+
+def test_scannet_labels_drops_and_counts_ids_that_labels_tsv_does_not_name(tmp_path):
+    inst = np.zeros((6, 8), np.uint16)
+    lab = np.zeros((6, 8), np.uint16)
+    inst[0:2, 0:3], lab[0:2, 0:3] = 3, 5
+    inst[3:6, 4:8], lab[3:6, 4:8] = 9, 5013  # an id labels.tsv lacks
+    det = get_detector("scannet-labels", label_names={5: "chair"}, stride=1)
+    with pytest.warns(SequenceWarning, match="label id 5013 is not in labels.tsv"):
+        out = det.detect(frame(2, inst, lab))
+    assert [d.label for d in out.detections] == ["chair"] and out.rejected == {"unknown_label": 1}
+    assert det.unknown_ids == {5013: 1}
+    (tmp_path / "label-filt").mkdir()
+    with pytest.raises(SequenceError, match=r"labels.tsv: not found; detector scannet-labels needs it"):
+        get_detector("scannet-labels").prepare(SimpleNamespace(label_names={}, path=tmp_path))
 
 
 def test_scannet_labels_prepare_takes_the_sequence_names_and_min_pixels():

@@ -55,23 +55,44 @@ def test_video_log_and_truth(small_inputs, kit):
     assert log.t[-1] <= (truth.n_frames - 1) / s.fps + s.log_interval
 
 
-def test_frames_show_only_the_furniture_of_their_room(small_inputs, kit):
-    """Doors are shut for what the camera sees, even inside a door's opening."""
+def _furniture_rooms_per_frame(folder, house, truth):
+    """For every frame of the video, the rooms whose furniture its instance image shows."""
     import cv2
 
-    house = kit.small_house()
-    folder = small_inputs / "explore"
-    truth = read_explore_truth(folder)
     room_of = {truth.instances[f.id]: f.room for f in house.furniture}
     structure = set(range(len(house.furniture) + 1, len(house.furniture) + 4))
-    seen_rooms = set()
+    out = []
     for i in range(truth.n_frames):
         ids = set(np.unique(cv2.imread(str(folder / "video" / "instance-filt" / f"{i}.png"), cv2.IMREAD_UNCHANGED)))
         furniture = ids - structure - {0}
         assert furniture <= set(room_of), (i, ids)
-        assert {room_of[k] for k in furniture} <= {truth.frame_rooms[i]}, i
-        seen_rooms |= {room_of[k] for k in furniture}
-    assert seen_rooms == {"room_1", "room_2", "room_3"}
+        out.append({room_of[k] for k in furniture})
+    return out
+
+
+def test_frames_look_through_open_doors_into_the_next_room(small_inputs, kit):
+    house = kit.small_house()
+    folder = small_inputs / "explore"
+    truth = read_explore_truth(folder)
+    neighbours = {r.id: {r.id} | {d.rooms[0] if d.rooms[1] == r.id else d.rooms[1] for d in house.doors_of(r.id)}
+                  for r in house.rooms}  # fmt: skip
+    shown = _furniture_rooms_per_frame(folder, house, truth)
+    assert len(shown) == truth.n_frames > 0
+    assert all(rooms <= neighbours[truth.frame_rooms[i]] for i, rooms in enumerate(shown))
+    through = [i for i, rooms in enumerate(shown) if rooms - {truth.frame_rooms[i]}]
+    # the sofa and tv of the middle room are seen from both end rooms, through the open doors
+    assert {truth.frame_rooms[i] for i in through} >= {"room_1", "room_3"}
+    assert set().union(*shown) == {"room_1", "room_2", "room_3"}
+
+
+def test_shut_doors_show_only_the_furniture_of_the_camera_s_room(tmp_path, kit):
+    house = kit.small_house()
+    s = dataclasses.replace(kit.SETTINGS, open_doors=False, hard_cases=False)
+    truth = explore_cached(house, tmp_path / "shut", s)
+    shown = _furniture_rooms_per_frame(tmp_path / "shut", house, truth)
+    assert len(shown) == truth.n_frames > 0
+    assert all(rooms <= {truth.frame_rooms[i]} for i, rooms in enumerate(shown))
+    assert set().union(*shown) == {"room_1", "room_2", "room_3"}
 
 
 def test_loop_drive_split_by_the_log(small_inputs, kit, tmp_path):

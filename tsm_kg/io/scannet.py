@@ -13,7 +13,8 @@ the data set itself gets wrong is skipped and counted in
 ``-inf``/``nan`` (ScanNet has them), colour or depth files that are missing
 or cannot be decoded (one warning per sequence names the first such file).
 What the *user* gets wrong -- no such folder, no intrinsics, a pose or
-intrinsic file that is not 16 numbers -- raises
+intrinsic file that is not 16 numbers, a colour or depth image whose size
+contradicts its intrinsics (:func:`check_size`) -- raises
 :class:`~tsm_kg.errors.SequenceError` naming the file.
 
 Images are decoded with OpenCV, imported on first use.
@@ -60,6 +61,8 @@ __all__ = [
     "read_matrix4",
     "read_labels_tsv",
     "read_timestamps",
+    "check_size",
+    "implied_size",
     "DEPTH_SCALE",
 ]
 
@@ -143,6 +146,44 @@ def read_matrix4(path: str | os.PathLike[str]) -> np.ndarray:
     if len(values) != 16:
         raise SequenceError(f"{path}: expected 16 numbers of a 4x4 matrix, found {len(values)}")
     return np.array(values, dtype=np.float64).reshape(4, 4)
+
+
+#: Largest relative difference between an image's size and the size its intrinsics imply.
+SIZE_TOLERANCE = 0.2
+
+
+def implied_size(K: np.ndarray) -> tuple[float, float]:
+    """The image size ``(W, H)`` a pinhole matrix implies: twice its principal point (pixel centres at integers).
+
+    >>> implied_size(np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]]))
+    (640.0, 480.0)
+    """
+    return 2.0 * float(K[0, 2]) + 1.0, 2.0 * float(K[1, 2]) + 1.0
+
+
+def check_size(image_path: Path, size: tuple[int, int], K: np.ndarray, intrinsics_path: Path) -> None:
+    """Raise if an image's size contradicts its intrinsics (principal point off the middle by more than 20%).
+
+    A depth image at another resolution than its intrinsics describe cannot
+    be mapped to colour: every pixel would be lifted along the wrong ray
+    (a depth image of half the size lands all of its points in one corner
+    of the colour image). Real principal points sit within a few percent of
+    the image centre, so :data:`SIZE_TOLERANCE` leaves room for them.
+
+    Raises
+    ------
+    SequenceError
+        Naming the image, its size, the intrinsics file and the size it implies.
+    """
+    W, H = size
+    iw, ih = implied_size(K)
+    if not all(1 - SIZE_TOLERANCE <= actual / implied <= 1 + SIZE_TOLERANCE
+               for actual, implied in ((W, iw), (H, ih))):  # fmt: skip
+        raise SequenceError(
+            f"{image_path}: image is {W}x{H} but {intrinsics_path} puts the principal point at "
+            f"({K[0, 2]:g}, {K[1, 2]:g}), which implies about {iw:.0f}x{ih:.0f}: the intrinsics are for another "
+            f"resolution (scale them, or resize the images)"
+        )
 
 
 def _read_intrinsics(path: Path) -> np.ndarray:
@@ -240,6 +281,10 @@ class ScanNetSequence:
         Depth PNG units per metre (1000 for ScanNet's millimetres).
     load_labels : bool
         Read ``label-filt``/``instance-filt`` when present.
+    lazy_labels : bool
+        Leave them out of the frames; :meth:`label_images` reads them on
+        demand (what the per-room pipeline does, so that only the frames KGE
+        keeps pay for decoding them).
     prefetch : int
         Frames to read ahead on one background thread (0: read in the
         caller's thread). Decoding releases the GIL, so the next frames
@@ -274,8 +319,10 @@ class ScanNetSequence:
         depth_scale: float = DEPTH_SCALE,
         load_labels: bool = True,
         prefetch: int = 2,
+        lazy_labels: bool = False,
     ) -> None:
         self.path = Path(path)
+        self.lazy_labels = bool(lazy_labels)
         self.prefetch = max(0, int(prefetch))
         if not self.path.is_dir():
             raise SequenceError(f"{self.path}: sequence folder not found")
@@ -284,8 +331,10 @@ class ScanNetSequence:
         self.fps = float(fps)
         self.depth_scale = float(depth_scale)
         intr = self.path / "intrinsic"
+        self._intrinsic_files = (intr / "intrinsic_color.txt", intr / "intrinsic_depth.txt")
         self.color_intrinsics = _read_intrinsics(intr / "intrinsic_color.txt")
         self.depth_intrinsics = _read_intrinsics(intr / "intrinsic_depth.txt")
+        self._checked: set[tuple[str, tuple[int, int]]] = set()
         if not (self.path / "color").is_dir():
             raise SequenceError(f"{self.path / 'color'}: colour folder not found")
         self._color = _indexed(self.path / "color", _COLOR_EXT)
@@ -409,8 +458,12 @@ class ScanNetSequence:
             self._skip("corrupt", index, f"depth image {dpath.name} cannot be decoded as uint16 PNG")
             return None
         size = (color.shape[1], color.shape[0])
-        labels = self._ids(self._labels, self._has_labels, index, size)
-        instances = self._ids(self._instances, self._has_instances, index, size)
+        self._check("color", cpath, size)
+        self._check("depth", dpath, (depth.shape[1], depth.shape[0]))
+        if self.lazy_labels:
+            labels = instances = None
+        else:
+            labels, instances = self.label_images(index, size)
         self.stats.frames += 1
         return Frame(
             index=index,
@@ -423,6 +476,30 @@ class ScanNetSequence:
             labels=labels,
             instances=instances,
         )
+
+    def _check(self, kind: str, path: Path, size: tuple[int, int]) -> None:
+        """Check an image's size against its intrinsics once per size seen (:func:`check_size`)."""
+        if (kind, size) in self._checked:
+            return
+        K, intr = (self.color_intrinsics, self._intrinsic_files[0]) if kind == "color" else \
+            (self.depth_intrinsics, self._intrinsic_files[1])  # fmt: skip
+        check_size(path, size, K, intr)
+        self._checked.add((kind, size))
+
+    def label_images(self, index: int, size: tuple[int, int]) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Frame ``index``'s ``label-filt`` and ``instance-filt`` images at colour ``size`` (None where absent).
+
+        With ``lazy_labels`` the reader leaves them out of its frames, and a
+        detector that needs them (``scannet-labels``) reads them here, only
+        for the frames it is given: KGE drops most frames before detection,
+        so most label images are never decoded.
+        """
+        return (self._ids(self._labels, self._has_labels, index, size),
+                self._ids(self._instances, self._has_instances, index, size))  # fmt: skip
+
+    def label_path(self, index: int) -> Path | None:
+        """The ``label-filt`` file of frame ``index``, None if there is none."""
+        return self._labels.get(index)
 
     def _ids(self, files: Mapping[int, Path], present: bool, index: int, size: tuple[int, int]) -> np.ndarray | None:
         if not present:

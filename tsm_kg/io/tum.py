@@ -36,7 +36,7 @@ import numpy as np
 
 from tsm_kg.errors import SequenceError
 from tsm_kg.io.images import decode_color, decode_depth, read_bytes
-from tsm_kg.io.scannet import SequenceStats, SequenceWarning
+from tsm_kg.io.scannet import SequenceStats, SequenceWarning, check_size
 from tsm_kg.model.frame import Frame, intrinsics
 
 __all__ = ["TumSequence", "TUM_INTRINSICS", "TUM_DEPTH_SCALE", "associate", "quaternion_pose", "read_tum_list"]
@@ -165,6 +165,8 @@ class TumSequence:
             raise SequenceError(f"{self.path}: sequence folder not found")
         self.max_difference = float(max_difference)
         self.depth_scale = float(depth_scale)
+        self._given = camera_intrinsics is not None
+        self._checked: set[tuple[int, int]] = set()
         self.color_intrinsics = self._intrinsics(camera_intrinsics)
         self.depth_intrinsics = self.color_intrinsics
         self.label_names: dict[int, str] = {}
@@ -268,5 +270,10 @@ class TumSequence:
                         stacklevel=2,
                     )
                 continue
+            source = "camera_intrinsics" if self._given else "the TUM calibration of this camera"
+            for img, where in ((color, cpath), (depth, dpath)):
+                if (img.shape[1], img.shape[0]) not in self._checked:
+                    check_size(where, (img.shape[1], img.shape[0]), self.color_intrinsics, source)
+                    self._checked.add((img.shape[1], img.shape[0]))
             self.stats.frames += 1
             yield Frame(index, stamp, color, depth, pose, self.color_intrinsics, self.depth_intrinsics)

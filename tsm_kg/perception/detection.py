@@ -6,7 +6,8 @@ SDR and the local scene graph; they import nothing of the pipeline.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -64,11 +65,15 @@ class FrameDetections:
     ``relations`` holds ``(i, predicate, j, score)``: detection ``i`` (subject)
     stands in ``predicate`` to detection ``j`` (object), indices into
     ``detections``. Backends without a relation head leave it empty.
+    ``rejected`` counts, by reason, what the backend itself dropped (for
+    ``report.json``'s ``detections_rejected``; ``scannet-labels`` drops label
+    ids that ``labels.tsv`` does not name as ``"unknown_label"``).
     """
 
     frame_index: int
     detections: tuple[Detection, ...]
     relations: tuple[tuple[int, str, int, float], ...] = ()
+    rejected: Mapping[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         n = len(self.detections)

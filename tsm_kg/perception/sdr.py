@@ -101,7 +101,7 @@ def filter_detections(
     ([(0, 0, 9, 9)], [('ignored_label', 1), ('low_score', 1), ('nms', 1)])
     """
     ignored = {normalize_label(x) for x in ignore}
-    rejected: Counter = Counter()
+    rejected: Counter = Counter(dets.rejected)
     candidates: list[int] = []
     for i, d in enumerate(dets.detections):
         x0, y0, x1, y1 = d.box

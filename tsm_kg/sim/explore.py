@@ -33,13 +33,14 @@ The drive
 The camera
     looks along the robot's heading from ``eye`` metres, tilted down by
     ``pitch`` degrees. A frame is rendered with the room the camera is in
-    as a closed box (doors shut, so a room's frames show only its own
-    furniture); while the camera is inside a wall's opening it sees the
-    open passage and the far room's walls, but only the furniture of the
-    room on its side of the door line, so that no frame shows another
-    room's objects (a real robot would see them through an open door, and
-    a per-position split would give them to the wrong room). A few frames are motion-blurred and a couple lose
-    their pose (written as ``-inf``), as in :mod:`tsm_kg.sim.render`.
+    and, through each of its open doorways, the room behind it with its
+    furniture (``open_doors``, the default), as a real drive sees them: the
+    video of a corridor shows the beds of the bedrooms along it, and the
+    build must file those under their own rooms. While the camera is inside
+    a wall's opening it sees both rooms. With ``open_doors=False`` every
+    frame shows only the furniture of the room the camera is in. A few
+    frames are blurred and a couple lose their pose (written as ``-inf``),
+    and ``appearance`` sets the look of the frames, as in :mod:`tsm_kg.sim.render`.
 
 :func:`explore_demo_house` films the demo house into the cache (reused
 while current) and :func:`write_demo_configs` writes the two build
@@ -59,6 +60,7 @@ import numpy as np
 
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_dir, atomic_write
+from tsm_kg.sim.appearance import Look
 from tsm_kg.sim.house import House, HouseDoor, Rect
 
 __all__ = [
@@ -73,7 +75,7 @@ __all__ = [
 ]
 
 #: Bump when the files a given house and settings produce change.
-EXPLORE_VERSION = "3"
+EXPLORE_VERSION = "4"
 
 _TRUTH_FILE = "exploration_truth.json"
 _KEY_FILE = "explore_key.txt"
@@ -99,6 +101,8 @@ class ExploreSettings:
     seed: int = 0  #: which frames are blurred or lose their pose
     n_blurred: int | None = None  #: default: one frame in 20
     n_no_pose: int = 2
+    open_doors: bool = True  #: see through doorways into the next room (as a real drive does)
+    appearance: Look = Look()  #: appearance style, blur and sensor noise (:class:`tsm_kg.sim.appearance.Look`)
 
 
 @dataclass(frozen=True)
@@ -438,8 +442,15 @@ def _drive_house(house: House, s: ExploreSettings) -> tuple[_Drive, list[str], l
 # --------------------------------------------------------------------------- rendering
 
 
-def _scenes(house: House):
-    """Per room and per door the renderable scene, with house-wide instance ids."""
+def _scenes(house: House, open_doors: bool = True):
+    """Per room and per door the renderable scene, with house-wide instance ids.
+
+    With ``open_doors`` a room's scene also holds, through each of its
+    doorways, the neighbouring room behind it and that room's furniture, as
+    a camera sees them through an open door; a doorway's scene holds both of
+    its rooms. Without it every scene holds the furniture of the room the
+    camera is in only (doors "shut" for what is seen).
+    """
     from tsm_kg.sim.render import RoomScene, SceneBox, house_label_ids
 
     names = house_label_ids(house)
@@ -461,27 +472,37 @@ def _scenes(house: House):
     def rects(room_id):
         return tuple(Rect(r.x0 + inset, r.y0 + inset, r.x1 - inset, r.y1 - inset) for r in house.room(room_id).rects)
 
-    fids = {v: k for k, v in instance.items()} | {v: k for k, v in structure.items()}
-    rooms = {r.id: RoomScene(r.id, rects(r.id), house.wall_height, boxes({r.id}), names, fids) for r in house.rooms}
-    doors = {}
-    for d in house.doors:
+    def passage(d):
         t = max(house.interior_wall, house.exterior_wall) + 0.2
         if d.vertical:
             lo, hi = sorted((d.a[1], d.b[1]))
-            passage = Rect(d.a[0] - t, lo + 0.02, d.a[0] + t, hi - 0.02)
-        else:
-            lo, hi = sorted((d.a[0], d.b[0]))
-            passage = Rect(lo + 0.02, d.a[1] - t, hi - 0.02, d.a[1] + t)
-        rs = rects(d.rooms[0]) + (passage,) + rects(d.rooms[1])
-        # the furniture of the room on the camera's side only: the doors stay "shut" for what is seen
+            return Rect(d.a[0] - t, lo + 0.02, d.a[0] + t, hi - 0.02)
+        lo, hi = sorted((d.a[0], d.b[0]))
+        return Rect(lo + 0.02, d.a[1] - t, hi - 0.02, d.a[1] + t)
+
+    fids = {v: k for k, v in instance.items()} | {v: k for k, v in structure.items()}
+    rooms = {}
+    for r in house.rooms:
+        rs, seen = rects(r.id), {r.id}
+        if open_doors:
+            for d in house.doors_of(r.id):
+                other = d.rooms[1] if d.rooms[0] == r.id else d.rooms[0]
+                rs += (passage(d),) + rects(other)
+                seen.add(other)
+        rooms[r.id] = RoomScene(r.id, rs, house.wall_height, boxes(seen), names, fids)
+    doors = {}
+    for d in house.doors:
+        rs = rects(d.rooms[0]) + (passage(d),) + rects(d.rooms[1])
         for side in d.rooms:
-            doors[d.id, side] = RoomScene(d.id, rs, house.wall_height, boxes({side}), names, fids)
-    return rooms, doors, structure, names, instance
+            seen = set(d.rooms) if open_doors else {side}
+            doors[d.id, side] = RoomScene(d.id, rs, house.wall_height, boxes(seen), names, fids)
+    own = {r.id: rects(r.id) for r in house.rooms}
+    return rooms, doors, structure, names, instance, own
 
 
-def _scene_for(house: House, rooms: dict, doors: dict, x: float, y: float):
+def _scene_for(house: House, rooms: dict, doors: dict, own: dict, x: float, y: float):
     for rid, scene in rooms.items():
-        if any(r.x0 + 0.02 < x < r.x1 - 0.02 and r.y0 + 0.02 < y < r.y1 - 0.02 for r in scene.rects):
+        if any(r.x0 + 0.02 < x < r.x1 - 0.02 and r.y0 + 0.02 < y < r.y1 - 0.02 for r in own[rid]):
             return scene
     side = _true_room(house, x, y)
     for d in house.doors:
@@ -508,7 +529,8 @@ def explore_house(house: House, out_dir: str | os.PathLike[str], settings: Explo
     """
     from tsm_kg.io import explog
     from tsm_kg.io.scannet import ScanNetWriter
-    from tsm_kg.sim.render import Caster, _intrinsics_for, _motion_blur, camera_pose, shade
+    from tsm_kg.sim import appearance
+    from tsm_kg.sim.render import Caster, _intrinsics_for, _shade_float, camera_pose
 
     s = settings or ExploreSettings()
     drive, order, passed, cases = _drive_house(house, s)
@@ -518,7 +540,7 @@ def explore_house(house: House, out_dir: str | os.PathLike[str], settings: Explo
     states = drive.sample(times)
     log_times = np.arange(0.0, end + 1e-9, s.log_interval)
     log_states = drive.sample(log_times)
-    rooms, doors, structure, names, instance = _scenes(house)
+    rooms, doors, structure, names, instance, own = _scenes(house, s.open_doors)
     rng = np.random.default_rng(s.seed)
     n_blurred = max(1, n_frames // 20) if s.n_blurred is None else s.n_blurred
     picked = rng.choice(n_frames, size=min(n_frames, n_blurred + s.n_no_pose), replace=False)
@@ -528,21 +550,22 @@ def explore_house(house: House, out_dir: str | os.PathLike[str], settings: Explo
     dsize = (max(1, W // 2), max(1, H // 2))
     Kc, Kd = _intrinsics_for((W, H)), _intrinsics_for(dsize)
     color_caster, depth_caster = Caster(Kc, (W, H)), Caster(Kd, dsize)
-    blur_len = max(5, W // 25) | 1
     pitch = math.radians(s.pitch)
     frame_rooms = []
     with atomic_dir(out_dir) as tmp:
         with ScanNetWriter(tmp / "video", Kc, Kd, label_names=names) as w:
             for i, (x, y, yaw) in enumerate(states):
-                scene = _scene_for(house, rooms, doors, x, y)
+                scene = _scene_for(house, rooms, doors, own, x, y)
                 cam2map = camera_pose([x, y, s.eye], yaw, pitch)
                 hits = color_caster.cast(scene, cam2map)
                 # the caster numbers wall/floor/ceiling after the scene's own boxes: make them house-wide
                 for label_id, name in ((1, "wall"), (2, "floor"), (3, "ceiling")):
                     hits.instances[hits.labels == label_id] = structure[name]
-                color = shade(scene, hits)
+                exposure = appearance.room_exposure(_true_room(house, float(x), float(y)), s.seed)
+                rgb = _shade_float(scene, hits, style=s.appearance.style, fx=Kc[0, 0], exposure=exposure)
                 if i in blurred:
-                    color = _motion_blur(color, blur_len, rng.uniform(-0.3, 0.3))
+                    rgb, _ = s.appearance.blur_frame(rgb, W, rng)
+                color = appearance.sensor(rgb, rng, s.appearance.sensor_noise)
                 depth = depth_caster.cast(scene, cam2map, surfaces=False).depth
                 pose = np.full((4, 4), -np.inf) if i in no_pose else cam2map
                 w.write(i, color, depth, pose, labels=hits.labels, instances=hits.instances, timestamp=i / s.fps)

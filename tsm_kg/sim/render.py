@@ -34,10 +34,11 @@ z and a shift, chosen by ``seed``), as a ScanNet scan differs from its
 aligned version: poses are written in the sequence frame and ``align.txt``
 holds ``seq2map``.
 
-Colours: walls, floor and ceiling have fixed tones, every furniture label a
-distinct colour; faces are shaded by a fixed light and carry a fine
-world-space checker, so that sharp frames have the texture ABIR's Laplacian
-looks for and blurred frames lose it.
+Appearance: :mod:`tsm_kg.sim.appearance` colours each pixel in one of its
+styles (``checker`` by default: label colours, a fixed light and a
+world-space checker; also ``flat``, ``textured`` and ``photo``), blurs the
+chosen frames (motion blur, or defocus for a share of them) and adds sensor
+noise after the blur; a :class:`~tsm_kg.sim.appearance.Look` says which.
 """
 
 from __future__ import annotations
@@ -54,6 +55,8 @@ import numpy as np
 
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_dir
+from tsm_kg.sim import appearance
+from tsm_kg.sim.appearance import Look
 from tsm_kg.sim.house import House, Rect
 
 __all__ = [
@@ -73,7 +76,7 @@ __all__ = [
 ]
 
 #: Bump when the pictures or files a given house and seed produce change.
-RENDER_VERSION = "1"
+RENDER_VERSION = "2"
 
 #: Label ids of the room's own surfaces; furniture labels follow from 4 on.
 STRUCTURE_LABELS = {1: "wall", 2: "floor", 3: "ceiling"}
@@ -169,23 +172,6 @@ def room_scene(house: House, room_id: str) -> RoomScene:
 
 
 # --------------------------------------------------------------------------- ray casting
-
-
-def _palette(label: str) -> np.ndarray:
-    """A distinct, stable RGB colour (0-1) for a label."""
-    fixed = {"wall": (0.86, 0.84, 0.78), "floor": (0.58, 0.42, 0.28), "ceiling": (0.93, 0.93, 0.93)}
-    if label in fixed:
-        return np.array(fixed[label])
-    h = int(hashlib.sha256(label.encode()).hexdigest()[:8], 16)
-    hue = (h % 360) / 360.0
-    sat = 0.45 + 0.3 * ((h >> 9) % 100) / 100.0
-    val = 0.55 + 0.3 * ((h >> 17) % 100) / 100.0
-    import colorsys
-
-    return np.array(colorsys.hsv_to_rgb(hue, sat, val))
-
-
-_LIGHT = np.array([0.35, 0.25, 0.9]) / np.linalg.norm([0.35, 0.25, 0.9])
 
 
 @dataclass
@@ -379,28 +365,22 @@ class Caster:
         yaw[hit] = box.yaw
 
 
-def shade(scene: RoomScene, hits: Hits) -> np.ndarray:
-    """(H, W, 3) uint8 RGB: label colour x light x a world-space checker."""
-    table = np.zeros((max(scene.label_names) + 2, 3), np.float32)
-    for label_id, name in scene.label_names.items():
-        table[label_id] = _palette(name)
-    labels = hits.labels
-    base = table[np.minimum(labels, len(table) - 1)]
-    n = hits.normals
-    light = np.float32(0.62) + np.float32(0.38) * np.clip(n @ _LIGHT.astype(np.float32), 0.0, 1.0)
-    # a checker on the two in-face axes: 0.5 m tiles on the floor, 0.25 m on walls and ceiling, 0.08 m on furniture
-    structure = labels <= 3
-    inv_cell = np.where(labels == 2, np.float32(2.0), np.where(structure, np.float32(4.0), np.float32(12.5)))
-    in_face = np.abs(n) < 0.5
-    scaled = hits.points * inv_cell[..., None] + np.float32(1e-4)
-    parity = np.where(in_face, np.floor(scaled).astype(np.int32), 0).sum(axis=-1) & 1
-    # and a five times finer, fainter checker ("wallpaper"), so that close views keep some texture
-    fine = np.where(in_face, np.floor(5 * scaled).astype(np.int32), 0).sum(axis=-1) & 1
-    amp = np.where(structure, np.float32(0.07), np.float32(0.12))
-    texture = 1.0 + amp * (1 - 2 * parity).astype(np.float32) + np.float32(0.035) * (1 - 2 * fine).astype(np.float32)
-    rgb = base * (light * texture)[..., None]
-    rgb[hits.depth == 0] = 0
-    return np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8)
+def shade(scene: RoomScene, hits: Hits, *, style: str = "checker", fx: float = 1.0,
+          exposure: float = 1.0) -> np.ndarray:
+    """(H, W, 3) uint8 RGB of a cast in an appearance style (:mod:`tsm_kg.sim.appearance`), without sensor noise.
+
+    ``fx`` is the camera's focal length in pixels (the textures' band limit);
+    the ``photo`` style's lamp hangs 0.3 m below the ceiling over the middle
+    of the scene's largest rectangle, and ``exposure`` is its gain.
+    """
+    return appearance.sensor(_shade_float(scene, hits, style=style, fx=fx, exposure=exposure))
+
+
+def _shade_float(scene: RoomScene, hits: Hits, *, style: str, fx: float, exposure: float) -> np.ndarray:
+    r = max(scene.rects, key=lambda q: q.area)
+    lamp = (*r.centre, scene.height - 0.3)
+    return appearance.shade(scene.label_names, hits.labels, hits.depth, hits.points, hits.normals, style=style,
+                            fx=fx, lamp=lamp, exposure=exposure)  # fmt: skip
 
 
 # --------------------------------------------------------------------------- camera
@@ -475,17 +455,6 @@ def _trajectory(scene: RoomScene, n_frames: int, rng: np.random.Generator) -> tu
     return poses, still
 
 
-def _motion_blur(img: np.ndarray, length: int, angle: float) -> np.ndarray:
-    import cv2
-
-    k = np.zeros((length, length), np.float32)
-    k[length // 2, :] = 1.0
-    M = cv2.getRotationMatrix2D(((length - 1) / 2, (length - 1) / 2), math.degrees(angle), 1.0)
-    k = cv2.warpAffine(k, M, (length, length))
-    k /= k.sum()
-    return cv2.filter2D(img, -1, k, borderType=cv2.BORDER_REFLECT)
-
-
 # --------------------------------------------------------------------------- truth
 
 
@@ -528,10 +497,13 @@ class RenderTruth:
     still: tuple[int, int]
     objects: tuple[TruthObject, ...]
     label_names: dict[int, str] = field(default_factory=dict)
+    style: str = "checker"
+    blur: dict[int, list] = field(default_factory=dict)
 
     def to_json(self) -> str:
         data = asdict(self)
         data["label_names"] = {str(k): v for k, v in self.label_names.items()}
+        data["blur"] = {str(k): v for k, v in self.blur.items()}
         return json.dumps(data, indent=1)
 
     @staticmethod
@@ -541,6 +513,7 @@ class RenderTruth:
                                                "centre_seq": tuple(o["centre_seq"]), "size": tuple(o["size"])})
                                 for o in data["objects"])
         data["label_names"] = {int(k): v for k, v in data["label_names"].items()}
+        data["blur"] = {int(k): v for k, v in data.get("blur", {}).items()}
         for key in ("color_size", "depth_size", "blurred", "no_pose", "still"):
             data[key] = tuple(data[key])
         return RenderTruth(**data)
@@ -589,6 +562,7 @@ def render_room_sequence(
     n_blurred: int | None = None,
     n_no_pose: int = 2,
     jpeg_quality: int = 95,
+    look: Look | None = None,
 ) -> RenderTruth:
     """Render one room of ``house`` as a ScanNet-layout sequence in ``out_dir`` (replaced atomically).
 
@@ -613,13 +587,14 @@ def render_room_sequence(
         Frames to motion-blur (default ``n_frames // 12``).
     n_no_pose : int
         Frames whose pose is written as ``-inf``.
+    look : Look, optional
+        Appearance style, blur and sensor noise (:class:`tsm_kg.sim.appearance.Look`;
+        default the ``checker`` style, motion blur of ``max(5, W // 25)`` pixels).
 
     Returns
     -------
     RenderTruth
     """
-    import cv2
-
     from tsm_kg.io.scannet import ScanNetWriter
 
     if n_frames < 12:
@@ -638,14 +613,17 @@ def render_room_sequence(
     Kc, Kd = _intrinsics_for((W, H)), _intrinsics_for(depth_size)
     color_caster, depth_caster = Caster(Kc, (W, H)), Caster(Kd, depth_size)
     map2seq = np.linalg.inv(align)
-    blur_len = max(5, W // 25) | 1
+    look = look or Look()
+    exposure = appearance.room_exposure(room_id, seed)
+    blur: dict[int, list] = {}
     with atomic_dir(out_dir) as tmp:
         with ScanNetWriter(tmp, Kc, Kd, label_names=scene.label_names, align=align, jpeg_quality=jpeg_quality) as w:
             for i, cam2map in enumerate(poses):
                 hits = color_caster.cast(scene, cam2map)
-                color = shade(scene, hits)
+                rgb = _shade_float(scene, hits, style=look.style, fx=Kc[0, 0], exposure=exposure)
                 if i in blurred:
-                    color = _motion_blur(color, blur_len, rng.uniform(-0.3, 0.3))
+                    rgb, blur[i] = look.blur_frame(rgb, W, rng)
+                color = appearance.sensor(rgb, rng, look.sensor_noise)
                 depth = depth_caster.cast(scene, cam2map, surfaces=False).depth
                 pose = np.full((4, 4), -np.inf) if i in no_pose else map2seq @ cam2map
                 w.write(i, color, depth, pose, labels=hits.labels, instances=hits.instances, timestamp=i / fps)
@@ -665,7 +643,7 @@ def render_room_sequence(
             color_intrinsics=Kc.tolist(), depth_intrinsics=Kd.tolist(), align=align.tolist(),
             cam2map=[p.tolist() for p in poses], cam2seq=[(map2seq @ p).tolist() for p in poses],
             blurred=blurred, no_pose=no_pose, still=(0, still), objects=tuple(objects),
-            label_names=dict(names),
+            label_names=dict(names), style=look.style, blur=blur,
         )
         (tmp / _TRUTH_FILE).write_text(truth.to_json(), encoding="utf-8")
     return truth
@@ -681,6 +659,7 @@ def render_house(
     depth_size: tuple[int, int] | None = None,
     seed: int = 0,
     progress: bool = True,
+    look: Look | None = None,
 ) -> dict[str, RenderTruth]:
     """Render every room (or ``rooms``) of ``house`` into ``cache_dir/<room_id>/``, reusing up-to-date renders.
 
@@ -706,7 +685,8 @@ def render_house(
     for room_id in wanted:
         room_seed = seed + order[house.room(room_id).id]
         key = hashlib.sha256(
-            repr((RENDER_VERSION, repr(house), room_id, n_frames, tuple(size), depth_size, room_seed)).encode()
+            repr((RENDER_VERSION, repr(house), room_id, n_frames, tuple(size), depth_size, room_seed,
+                  repr(look or Look()))).encode()
         ).hexdigest()
         folder = root / room_id
         key_file = folder / "render_key.txt"
@@ -714,7 +694,7 @@ def render_house(
             out[room_id] = read_truth(folder)
         else:
             out[room_id] = render_room_sequence(house, room_id, folder, n_frames=n_frames, size=size,
-                                                depth_size=depth_size, seed=room_seed)
+                                                depth_size=depth_size, seed=room_seed, look=look)
             key_file.write_text(key + "\n")
         if bar is not None:
             bar.update(1)
@@ -731,6 +711,7 @@ def render_demo_house(
     depth_size: tuple[int, int] | None = None,
     seed: int = 0,
     progress: bool = True,
+    look: Look | None = None,
 ) -> dict[str, RenderTruth]:
     """Film every room of the demo house into ``<cache>/demo_house_scans/<room_id>/`` (reused while current).
 
@@ -741,7 +722,7 @@ def render_demo_house(
 
     root = Path(cache) if cache is not None else default_cache()
     return render_house(demo_house(), root / "demo_house_scans", n_frames=n_frames, size=size,
-                        depth_size=depth_size, seed=seed, progress=progress)
+                        depth_size=depth_size, seed=seed, progress=progress, look=look)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -24,11 +24,16 @@ Examples
 
 from __future__ import annotations
 
+import warnings
+from collections import Counter
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from tsm_kg.errors import SequenceError
+from tsm_kg.io.scannet import SequenceWarning
 from tsm_kg.perception.detection import Detection, FrameDetections
 from tsm_kg.perception.detectors.base import register
 
@@ -43,7 +48,12 @@ class ScanNetLabelDetector:
     ----------
     label_names : mapping of int to str, optional
         Label id -> category (``labels.tsv``). When omitted, :meth:`prepare`
-        takes ``sequence.label_names``; ids without a name read ``label_<id>``.
+        takes ``sequence.label_names``. An id that the names do not hold is
+        not an object name: its detections are dropped, counted as
+        ``"unknown_label"`` and warned about once per sequence (a
+        :class:`~tsm_kg.io.scannet.SequenceWarning` naming the label file).
+        Without any names (no ``labels.tsv``, no ``label-filt/``, a bare
+        frame) ids read ``label_<id>``.
     min_pixels : int
         Instances with fewer pixels are dropped (annotation fragments).
     stride : int
@@ -61,28 +71,67 @@ class ScanNetLabelDetector:
         if int(stride) < 1:
             raise ValueError(f"scannet-labels stride must be >= 1, got {stride}")
         self.stride = int(stride)
+        self._sequence: Any = None
+        self._warned = False
+        #: Label ids met that ``labels.tsv`` does not name, with how many detections each cost.
+        self.unknown_ids: Counter = Counter()
 
     def prepare(self, sequence: Any) -> None:
-        """Take the label names of ``sequence`` (its ``labels.tsv``) unless names were given."""
-        if not self._own_names:
-            names = getattr(sequence, "label_names", None)
-            self.label_names = dict(names) if names else None
+        """Take the label names of ``sequence`` (its ``labels.tsv``) unless names were given.
 
-    def _name(self, label_id: int) -> str:
-        if self.label_names and label_id in self.label_names:
-            return self.label_names[label_id]
-        return f"label_{label_id}"
+        A sequence that reads label images on demand (``lazy_labels``) is kept,
+        and :meth:`detect` decodes a frame's label and instance images only
+        when it is asked for that frame.
+
+        Raises
+        ------
+        SequenceError
+            The sequence has ``label-filt/`` but no ``labels.tsv`` and no
+            names were given: its ids could not be named, and walls and
+            floors could not be told from furniture.
+        """
+        self._sequence = sequence if callable(getattr(sequence, "label_images", None)) else None
+        self._warned = False
+        if self._own_names:
+            return
+        names = getattr(sequence, "label_names", None)
+        self.label_names = dict(names) if names else None
+        root = getattr(sequence, "path", None)
+        if not names and root is not None and (Path(root) / "label-filt").is_dir():
+            raise SequenceError(f"{Path(root) / 'labels.tsv'}: not found; detector scannet-labels needs it to name "
+                                f"the label ids of {Path(root) / 'label-filt'} (FORMATS.md 4)")
+
+    def _name(self, label_id: int) -> str | None:
+        if self.label_names is None:
+            return f"label_{label_id}"
+        return self.label_names.get(label_id)
+
+    def _unknown(self, frame: Any, label_id: int) -> None:
+        self.unknown_ids[label_id] += 1
+        if self._warned:
+            return
+        self._warned = True
+        where = None
+        if self._sequence is not None and callable(getattr(self._sequence, "label_path", None)):
+            where = self._sequence.label_path(frame.index)
+        where = where or f"frame {frame.index}"
+        warnings.warn(f"{where}: label id {label_id} is not in labels.tsv; detections of unnamed ids are dropped "
+                      f"and counted as 'unknown_label' (no further warnings for this sequence)",
+                      SequenceWarning, stacklevel=3)  # fmt: skip
 
     def detect(self, frame: Any) -> FrameDetections:
         """One detection per instance of ``frame`` (see the module docstring)."""
         instances = getattr(frame, "instances", None)
         labels = getattr(frame, "labels", None)
+        if instances is None and labels is None and self._sequence is not None:
+            labels, instances = self._sequence.label_images(frame.index, frame.color_size)
         if instances is None and labels is None:
             return FrameDetections(frame.index, ())
         if instances is None:
             instances = _components_per_label(labels)
         instances = np.asarray(instances)
         labels = None if labels is None else np.asarray(labels)
+        unknown = 0
         H, W = instances.shape
         s = self.stride
         # A pass over every s-th pixel finds the ids and rough boxes (a full-resolution pass costs
@@ -116,12 +165,16 @@ class ScanNetLabelDetector:
                 if label_id == 0:
                     continue  # an instance with no label is unannotated clutter
                 name = self._name(label_id)
+                if name is None:
+                    unknown += 1
+                    self._unknown(frame, label_id)
+                    continue
             else:
                 name = "object"
             mask = np.zeros((H, W), dtype=bool)
             mask[y0:y1, x0:x1] = crop
             out.append(Detection((float(x0), float(y0), float(x1), float(y1)), ((name, 1.0),), mask, int(inst_id)))
-        return FrameDetections(frame.index, tuple(out))
+        return FrameDetections(frame.index, tuple(out), rejected={"unknown_label": unknown} if unknown else {})
 
 
 def _components_per_label(labels: np.ndarray) -> np.ndarray:
