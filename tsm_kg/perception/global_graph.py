@@ -83,6 +83,7 @@ from tsm_kg.perception.local_graph import LocalObject
 __all__ = [
     "GlobalNode",
     "GlobalSceneGraph",
+    "box_overlap",
     "label_similarity",
     "position_similarity",
     "color_similarity",
@@ -198,10 +199,14 @@ def word_vector_similarity() -> WordVectorSimilarity:
 
 @dataclass(eq=False)
 class GlobalNode:
-    """A node of the global scene graph (mutable while the room is being built)."""
+    """A node of the global scene graph (mutable while the room is being built).
+
+    ``votes`` sums, per label, the scores of the observations that gave it
+    (label voting); ``groups`` holds the keyframe groups it was observed in.
+    """
 
     key: int
-    label_scores: dict[str, float]
+    votes: dict[str, float]
     mean: np.ndarray
     var: np.ndarray
     points: int
@@ -214,6 +219,26 @@ class GlobalNode:
     voxels: np.ndarray | None = None
     voxel_size: float = 0.05
     extent_percentiles: tuple[float, float] = (2.0, 98.0)
+    groups: set[int] = field(default_factory=set)
+    counts: np.ndarray | None = None
+    seen_in: set[int] = field(default_factory=set)
+
+    def core(self) -> tuple[np.ndarray, np.ndarray]:
+        """The consensus extent: the box of the seen cells that two views or more agree on (once seen 3 times).
+
+        A node's ``lo``/``hi`` are the union of every view's extent, so one bad
+        view (a mask that swallowed the neighbouring object) would widen them
+        for good; cells seen by one view only drop out of the core once the
+        node has been seen three times. It is what the gates compare.
+        """
+        if self.voxels is None or len(self.voxels) == 0:
+            return self.lo, self.hi
+        cells = self.voxels
+        if self.observations >= 3 and self.counts is not None:
+            agreed = self.counts >= 2
+            if agreed.any():
+                cells = cells[agreed]
+        return cells.min(axis=0) * self.voxel_size, (cells.max(axis=0) + 1) * self.voxel_size
 
     def surface_extent(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-axis percentiles (``extent_percentiles``) of the centres of the seen cells; ``lo``/``hi`` without cells."""
@@ -229,9 +254,17 @@ class GlobalNode:
         lo, hi = self.surface_extent()
         return (lo + hi) / 2
 
+    @property
+    def label_scores(self) -> dict[str, float]:
+        """Per label, its summed score over the observations: the mean score an observation gave it."""
+        n = max(self.observations, 1)
+        return {label: min(1.0, v / n) for label, v in self.votes.items()}
+
     def top_labels(self, k: int) -> list[tuple[str, float]]:
-        """The k best ``(label, score)``; ties by name, so the order is deterministic."""
-        return sorted(self.label_scores.items(), key=lambda kv: (-kv[1], kv[0]))[:k]
+        """The k most voted ``(label, mean score)``; ties by name, so the order is deterministic."""
+        n = max(self.observations, 1)
+        ranked = sorted(self.votes.items(), key=lambda kv: (-kv[1], kv[0]))[:k]
+        return [(label, min(1.0, v / n)) for label, v in ranked]
 
     @property
     def label(self) -> str:
@@ -249,8 +282,10 @@ class _NodeView:
         self.labels = tuple(node.top_labels(k))
         self.score = self.labels[0][1]
         self.mean, self.var, self.points, self.hist = node.mean, node.var, node.points, node.hist
-        self.thumbnail, self.lo, self.hi, self.instance = node.thumbnail, node.lo, node.hi, None
-        self.voxels = node.voxels
+        self.thumbnail, self.instance = node.thumbnail, None
+        self.lo, self.hi = node.core()
+        self.voxels, self.counts = node.voxels, node.counts
+        self.observations = node.observations
 
 
 class _VoxelIndex:
@@ -290,6 +325,47 @@ class _VoxelIndex:
         return out
 
 
+def _rivals(lo_a, hi_a, lo_b, hi_b, same_label: bool, min_overlap: float, min_area_ratio: float) -> bool:
+    """Whether two extents are one place read twice (see :meth:`GlobalSceneGraph.resolve_overlaps`)."""
+    lo_a, hi_a, lo_b, hi_b = (np.asarray(v, dtype=np.float64) for v in (lo_a, hi_a, lo_b, hi_b))
+    side = np.clip(np.minimum(hi_a, hi_b) - np.maximum(lo_a, lo_b), 0.0, None)
+    size_a, size_b = np.clip(hi_a - lo_a, 1e-9, None), np.clip(hi_b - lo_b, 1e-9, None)
+    if same_label:
+        inside = np.prod(side) / min(np.prod(size_a), np.prod(size_b))
+        if inside >= 0.8:
+            return True
+    z_share = side[2] / min(size_a[2], size_b[2])
+    area_a, area_b = size_a[0] * size_a[1], size_b[0] * size_b[1]
+    xy_share = side[0] * side[1] / min(area_a, area_b)
+    return bool(z_share >= min_overlap and xy_share >= min_overlap and min(area_a, area_b) / max(area_a, area_b) >= min_area_ratio)
+
+
+def _boxes_touch(a: tuple[float, ...], b: tuple[float, ...], gap: float = 1.0) -> bool:
+    """Whether two image boxes ``(x0, y0, x1, y1)`` overlap or lie within ``gap`` pixels of each other."""
+    return a[0] <= b[2] + gap and b[0] <= a[2] + gap and a[1] <= b[3] + gap and b[1] <= a[3] + gap
+
+
+def _extent(x) -> tuple[np.ndarray, np.ndarray]:
+    """An object's extent, or a node's consensus extent."""
+    return x.core() if isinstance(x, GlobalNode) else (x.lo, x.hi)
+
+
+def _volume(lo: np.ndarray, hi: np.ndarray, grow: float = 0.0) -> float:
+    return float(np.prod(np.clip(np.asarray(hi) - np.asarray(lo) + 2 * grow, 0.0, None)))
+
+
+def box_overlap(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray, grow: float = 0.0) -> tuple[float, float, float]:
+    """``(intersection, volume a, volume b)`` of two axis-aligned boxes, each first grown by ``grow`` metres a side.
+
+    >>> box_overlap(np.zeros(3), np.ones(3), np.full(3, 0.5), np.full(3, 2.0))
+    (0.125, 1.0, 3.375)
+    """
+    la, ha = np.asarray(lo_a) - grow, np.asarray(hi_a) + grow
+    lb, hb = np.asarray(lo_b) - grow, np.asarray(hi_b) + grow
+    inter = float(np.prod(np.clip(np.minimum(ha, hb) - np.maximum(la, lb), 0.0, None)))
+    return inter, float(np.prod(np.clip(ha - la, 0.0, None))), float(np.prod(np.clip(hb - lb, 0.0, None)))
+
+
 class GlobalSceneGraph:
     """The global scene graph of one room, grown by :meth:`merge` one local graph at a time.
 
@@ -302,9 +378,18 @@ class GlobalSceneGraph:
     top_k : int
         Labels a node keeps in ``C_o``.
     gate : float
-        Metres by which extents are grown before testing whether an object's
-        and a node's extents meet (only such pairs are compared; see the
-        module notes).
+        Metres by which extents are grown before their overlap is measured.
+    min_extent_overlap : float
+        The 3-D gate: an object and a node are compared only when the
+        intersection of their grown extents is at least this share of the
+        smaller one (see the module notes).
+    label_gate : float
+        The label gate: an object and a node whose top-k labels share none
+        are compared only when the word similarity of their best labels is
+        at least this.
+    max_growth : float
+        An object whose grown extent holds more than this many times the
+        volume of a node seen at least twice is not compared with it.
     sigma_min : float
         Floor of ``sigma_o`` in eq. 25, metres.
     voxel_size : float
@@ -345,7 +430,10 @@ class GlobalSceneGraph:
         w_color: float = 0.25,
         w_position: float = 0.375,
         top_k: int = 5,
-        gate: float = 0.15,
+        gate: float = 0.1,
+        min_extent_overlap: float = 0.2,
+        label_gate: float = 0.7,
+        max_growth: float = 4.0,
         sigma_min: float = 0.05,
         voxel_size: float = 0.5,
         merge_nodes: bool = True,
@@ -357,6 +445,9 @@ class GlobalSceneGraph:
         self.weights = (w_label, w_color, w_position)
         self.top_k = top_k
         self.gate = gate
+        self.min_extent_overlap = min_extent_overlap
+        self.label_gate = label_gate
+        self.max_growth = max_growth
         self.sigma_min = sigma_min
         self.word_similarity = word_similarity
         self.merge_nodes = merge_nodes
@@ -367,6 +458,8 @@ class GlobalSceneGraph:
         self._index = _VoxelIndex(voxel_size)
         self._next = 0
         self.comparisons = 0
+        self.created = 0
+        self.frames = 0
 
     def _words(self, a: str, b: str) -> float:
         if self.word_similarity is None:
@@ -381,14 +474,34 @@ class GlobalSceneGraph:
         w_l, w_c, w_p = self.weights
         return s_label, s_color, s_pos, w_l * s_label + w_c * s_color + w_p * s_pos  # eq. 28
 
-    def candidates(self, obj: LocalObject | GlobalNode) -> list[GlobalNode]:
-        """Nodes whose extent, grown by ``gate``, meets the object's extent, in node order."""
-        lo, hi = obj.lo - self.gate, obj.hi + self.gate
+    def compatible(self, labels_a: Sequence[tuple[str, float]], labels_b: Sequence[tuple[str, float]]) -> bool:
+        """The label gate: the top-k sets share a label, or the best labels' word similarity reaches ``label_gate``."""
+        if {lab for lab, _ in labels_a} & {lab for lab, _ in labels_b}:
+            return True
+        return self.label_gate <= 1.0 and self._words(labels_a[0][0], labels_b[0][0]) >= self.label_gate
+
+    def overlap(self, a: LocalObject | GlobalNode | _NodeView, b: LocalObject | GlobalNode | _NodeView) -> float:
+        """Intersection of the two grown extents (a node's: its :meth:`~GlobalNode.core`) over the smaller one."""
+        (la, ha), (lb, hb) = _extent(a), _extent(b)
+        inter, va, vb = box_overlap(la, ha, lb, hb, self.gate)
+        small = min(va, vb)
+        return inter / small if small > 0 else 0.0
+
+    def candidates(self, obj: LocalObject | GlobalNode | _NodeView) -> list[GlobalNode]:
+        """Nodes passing the 3-D gate against ``obj`` (grown extents overlapping enough), in node order."""
+        o_lo, o_hi = _extent(obj)
+        lo, hi = o_lo - self.gate, o_hi + self.gate
         out = []
+        v_obj = _volume(o_lo, o_hi, self.gate)
         for key in sorted(self._index.query(lo, hi)):
             node = self.nodes[key]
-            if node is not obj and np.all(lo <= node.hi) and np.all(node.lo <= hi):
-                out.append(node)
+            if node is obj or self.overlap(node, obj) < self.min_extent_overlap:
+                continue
+            # an observation far larger than a node seen more than once is not a view of it but a mask
+            # that swallowed it with its surroundings (a detector's blob over an object and what is beside)
+            if node.observations >= 2 and v_obj > self.max_growth * _volume(*node.core(), self.gate):
+                continue
+            out.append(node)
         return out
 
     def resolve(self, key: int) -> int:
@@ -397,17 +510,22 @@ class GlobalSceneGraph:
             key = self.alias[key]
         return key
 
-    def merge(self, objects: Iterable[LocalObject]) -> dict[int, int]:
-        """Merge one frame's local objects; return ``temp_id -> node key``.
+    def merge(self, objects: Iterable[LocalObject], *, group: int | None = None) -> dict[int, int]:
+        """Merge one frame's local objects (of keyframe group ``group``); return ``temp_id -> node key``.
 
-        Object-node pairs above the threshold are matched best first, each
-        node and each object at most once; the objects left over become new
-        nodes.
+        Object-node pairs that pass both gates and the threshold are matched
+        best first, each node and each object at most once. An object left
+        over whose label a node matched in this frame shares, and whose extent
+        lies mostly inside that node's, is a piece of the same object (a
+        detector's mask split in two) and joins it; the rest become new nodes.
         """
         objects = list(objects)
+        self.frames += 1
         pairs: list[tuple[float, int, int]] = []
         for i, obj in enumerate(objects):
             for node in self.candidates(obj):
+                if not self.compatible(node.top_labels(self.top_k), obj.labels):
+                    continue
                 self.comparisons += 1
                 total = self.similarity(node, obj)[3]
                 if total > self.threshold:
@@ -418,106 +536,233 @@ class GlobalSceneGraph:
         for _total, i, key in pairs:
             if i in mapping or key in used:
                 continue
-            self._update(self.nodes[key], objects[i])
+            self._update(self.nodes[key], objects[i], group=group)
             mapping[i] = key
             used.add(key)
+        matched = {key: objects[i] for i, key in mapping.items()}
+        for i, obj in enumerate(objects):
+            if i in mapping:
+                continue
+            host = self._split_host(obj, [(self.nodes[k], matched[k]) for k in sorted(used)])
+            if host is not None:
+                self._update(host, obj, observations=0, group=group, vote=False)
+                mapping[i] = host.key
         for i, obj in enumerate(objects):
             if i not in mapping:
-                mapping[i] = self._add(obj)
+                mapping[i] = self._add(obj, group)
+        for key in set(mapping.values()):
+            self.nodes[key].seen_in.add(self.frames)
         if self.merge_nodes:
-            # nodes this frame saw side by side are distinct objects: they never absorb each other
-            seen_now = set(mapping.values())
             for key in sorted(used):
                 if key in self.nodes:
-                    self._absorb(self.nodes[key], seen_now)
+                    self._absorb(self.nodes[key])
         return {objects[i].temp_id: self.resolve(key) for i, key in sorted(mapping.items())}
 
-    def _absorb(self, node: GlobalNode, keep_apart: set[int]) -> None:
+    def _split_host(self, obj: LocalObject, matched: list[tuple[GlobalNode, LocalObject]]) -> GlobalNode | None:
+        """The node matched in this frame that ``obj`` is a piece of, if any.
+
+        A piece has the node's label, its box touches the box of the object
+        that matched the node in this image (a mask cut in two leaves two
+        abutting boxes), and its extent lies mostly inside the node's.
+        """
+        best, best_share = None, 0.6
+        for node, other in matched:
+            if node.label != obj.label or not _boxes_touch(obj.box, other.box):
+                continue
+            inter, v_obj, _ = box_overlap(obj.lo, obj.hi, *node.core(), self.gate)
+            share = inter / v_obj if v_obj > 0 else 0.0
+            if share >= best_share:
+                best, best_share = node, share
+        return best
+
+    def _absorb(self, node: GlobalNode) -> None:
         """Merge into ``node`` the other nodes that now pass same-node detection against it.
 
         A node grows as views add to it; two nodes begun from two partial
         views of one large object (a bed seen from its two ends) then meet.
-        The older node (smaller key) survives, so ids stay stable.
+        Two nodes that one frame showed side by side are two objects and
+        never merge (two chairs that a bad mask once bridged stay two). The
+        older node (smaller key) survives, so ids stay stable.
         """
         changed = True
         while changed:
             changed = False
             view = _NodeView(node, self.top_k)
             for other in self.candidates(node):
-                if other.key in keep_apart:
+                if other.seen_in & node.seen_in or not self.compatible(other.top_labels(self.top_k), view.labels):
                     continue
                 self.comparisons += 1
                 if self.similarity(other, view)[3] > self.threshold:
                     keep, gone = (node, other) if node.key < other.key else (other, node)
                     self._join(keep, gone)
-                    if gone.key in keep_apart:  # the survivor now stands for an object of this frame
-                        keep_apart.add(keep.key)
                     node = keep
                     changed = True
                     break
 
-    def _join(self, keep: GlobalNode, gone: GlobalNode) -> None:
-        self._update(keep, _NodeView(gone, len(gone.label_scores)), observations=gone.observations,
-                     instances=gone.instances)  # fmt: skip
-        self._index.drop(gone.key)
-        del self.nodes[gone.key]
-        self.alias[gone.key] = keep.key
+    def absorb(self, node: GlobalNode) -> int:
+        """Take a node built elsewhere (another room's graph): join the node it is the same as, else add it.
 
-    def _add(self, obj: LocalObject) -> int:
+        The same gates and threshold decide as for an incoming object; the
+        best passing node takes it. Returns the key it lives under here.
+        """
+        view = _NodeView(node, self.top_k)
+        best = None
+        for other in self.candidates(view):
+            if not self.compatible(other.top_labels(self.top_k), view.labels):
+                continue
+            self.comparisons += 1
+            total = self.similarity(other, view)[3]
+            if total > self.threshold and (best is None or total > best[0]):
+                best = (total, other)
+        if best is None:
+            key = self._next
+            self._next += 1
+            self.created += 1
+            copy = GlobalNode(key, dict(node.votes), node.mean.copy(), node.var.copy(), node.points, node.hist.copy(),
+                              node.thumbnail, node.lo.copy(), node.hi.copy(), node.observations, Counter(node.instances),
+                              None if node.voxels is None else node.voxels.copy(), self.voxel_cell,
+                              self.extent_percentiles, set(node.groups),
+                              None if node.counts is None else node.counts.copy())  # fmt: skip
+            self.nodes[key] = copy
+            self._index.put(key, *copy.core())
+            return key
+        self._join(best[1], node, drop=False)
+        return best[1].key
+
+    def resolve_overlaps(self, min_overlap: float = 0.5, min_area_ratio: float = 0.25) -> int:
+        """Fold nodes that are rival readings of one object into the better supported one; return how many went.
+
+        Two nodes (their :meth:`~GlobalNode.core` extents) are rivals when
+        they share one place: their heights overlap by at least
+        ``min_overlap`` of the shorter, their footprints by at least
+        ``min_overlap`` of the smaller, and the smaller footprint holds at
+        least ``min_area_ratio`` of the larger; or when they have the same
+        label and one lies inside the other (a piece of an object that a split
+        mask started and that never re-merged). A class confusion that began a
+        node of its own is a rival; a cup on a table, a lamp on a nightstand
+        (heights apart), a chair under a table or a book in a shelf (far
+        smaller footprints, other labels) are not. The node observed more
+        often survives (the older on a tie) and takes the other's votes, so
+        the majority label wins.
+        """
+        folded = 0
+        changed = True
+        while changed:
+            changed = False
+            for key in sorted(self.nodes):
+                node = self.nodes[key]
+                n_lo, n_hi = node.core()
+                for other_key in sorted(self._index.query(n_lo, n_hi)):
+                    if other_key == key or other_key not in self.nodes:
+                        continue
+                    other = self.nodes[other_key]
+                    if not _rivals(n_lo, n_hi, *other.core(), node.label == other.label, min_overlap, min_area_ratio):
+                        continue
+                    keep, gone = sorted((node, other), key=lambda n: (-n.observations, n.key))
+                    self._join(keep, gone)
+                    folded += 1
+                    changed = True
+                    break
+                if changed:
+                    break
+        return folded
+
+    def _join(self, keep: GlobalNode, gone: GlobalNode, *, drop: bool = True) -> None:
+        """Merge node ``gone`` into ``keep`` (votes, Gaussian, histogram, points, extent, cells, support)."""
+        for label, v in gone.votes.items():
+            keep.votes[label] = keep.votes.get(label, 0.0) + v
+        if gone.observations > keep.observations:
+            keep.thumbnail = gone.thumbnail
+        self._pool(keep, gone.mean, gone.var, gone.points)
+        keep.hist = keep.hist + gone.hist
+        keep.lo = np.minimum(keep.lo, gone.lo)
+        keep.hi = np.maximum(keep.hi, gone.hi)
+        keep.voxels, keep.counts = _union_cells(keep.voxels, keep.counts, gone.voxels, gone.counts)
+        keep.observations += gone.observations
+        keep.instances.update(gone.instances)
+        keep.groups |= gone.groups
+        keep.seen_in |= gone.seen_in
+        self._index.put(keep.key, *keep.core())
+        if drop:
+            self._index.drop(gone.key)
+            del self.nodes[gone.key]
+            self.alias[gone.key] = keep.key
+
+    def drop(self, key: int) -> None:
+        """Remove a node (it went to another room, or it lacked support)."""
+        self._index.drop(key)
+        del self.nodes[key]
+
+    def _add(self, obj: LocalObject, group: int | None = None) -> int:
         key = self._next
         self._next += 1
+        self.created += 1
+        votes: dict[str, float] = {}
+        for label, score in obj.labels:
+            votes[label] = votes.get(label, 0.0) + float(score)
         node = GlobalNode(
-            key, dict(obj.labels), obj.mean.copy(), obj.var.copy(), obj.points, obj.hist.copy(), obj.thumbnail,
+            key, votes, obj.mean.copy(), obj.var.copy(), obj.points, obj.hist.copy(), obj.thumbnail,
             obj.lo.copy(), obj.hi.copy(), voxels=getattr(obj, "voxels", None), voxel_size=self.voxel_cell,
-            extent_percentiles=self.extent_percentiles,
+            extent_percentiles=self.extent_percentiles, groups=set() if group is None else {group},
         )  # fmt: skip
+        if node.voxels is not None:
+            node.counts = np.ones(len(node.voxels), np.int64)
         if obj.instance is not None:
             node.instances[obj.instance] += 1
         self.nodes[key] = node
-        self._index.put(key, node.lo, node.hi)
+        self._index.put(key, *node.core())
         return key
 
-    def _update(self, node: GlobalNode, obj: LocalObject | _NodeView, *, observations: int = 1,
-                instances: Counter | None = None) -> None:  # fmt: skip
+    @staticmethod
+    def _pool(node: GlobalNode, mean: np.ndarray, var: np.ndarray, points: int) -> None:
+        n_o, n_c = node.points, points
+        n = n_o + n_c
+        if n <= 0:
+            return
+        pooled = (n_o * node.mean + n_c * mean) / n
+        node.var = (n_o * (node.var + (node.mean - pooled) ** 2) + n_c * (var + (mean - pooled) ** 2)) / n
+        node.mean = pooled
+        node.points = n
+
+    def _update(self, node: GlobalNode, obj: LocalObject, *, observations: int = 1, group: int | None = None,
+                vote: bool = True) -> None:  # fmt: skip
         best_before = node.top_labels(1)[0][1]
-        for label, score in obj.labels:
-            node.label_scores[label] = max(score, node.label_scores.get(label, 0.0))
+        if vote:
+            for label, score in obj.labels:
+                node.votes[label] = node.votes.get(label, 0.0) + float(score)
         if obj.score > best_before:  # the best label now comes from the incoming object
             node.thumbnail = obj.thumbnail
-        n_o, n_c = node.points, obj.points
-        n = n_o + n_c
-        mean = (n_o * node.mean + n_c * obj.mean) / n
-        node.var = (n_o * (node.var + (node.mean - mean) ** 2) + n_c * (obj.var + (obj.mean - mean) ** 2)) / n
-        node.mean = mean
-        node.points = n
+        self._pool(node, obj.mean, obj.var, obj.points)
         node.hist = node.hist + obj.hist
         node.lo = np.minimum(node.lo, obj.lo)
         node.hi = np.maximum(node.hi, obj.hi)
         cells = getattr(obj, "voxels", None)
-        if cells is not None:
-            node.voxels = cells if node.voxels is None else np.unique(np.concatenate([node.voxels, cells]), axis=0)
+        node.voxels, node.counts = _union_cells(node.voxels, node.counts, cells, None if cells is None else np.ones(len(cells), np.int64))
         node.observations += observations
-        if instances is not None:
-            node.instances.update(instances)
-        elif obj.instance is not None:
+        if group is not None:
+            node.groups.add(group)
+        if obj.instance is not None:
             node.instances[obj.instance] += 1
-        self._index.put(node.key, node.lo, node.hi)
+        self._index.put(node.key, *node.core())
 
     def __len__(self) -> int:
         return len(self.nodes)
 
-    def scene_objects(self, room_id: str, *, min_observations: int = 1) -> tuple[list[SceneObject], dict[int, str]]:
+    def scene_objects(self, room_id: str, *, min_observations: int = 1,
+                      keys: Iterable[int] | None = None) -> tuple[list[SceneObject], dict[int, str]]:  # fmt: skip
         """The nodes as :class:`~tsm_kg.model.SceneObject` with ids ``<room_id>_obj_<n>``.
 
-        Nodes seen fewer than ``min_observations`` times are left out; ``n``
-        counts the kept nodes from 1 in creation order, so ids repeat exactly
-        from run to run. Returns the objects and ``node key -> object id``.
+        Only ``keys`` (default all) seen at least ``min_observations`` times
+        are kept; ``n`` counts the kept nodes from 1 in creation order, so ids
+        repeat exactly from run to run. Returns the objects and ``node key ->
+        object id``.
         """
+        wanted = None if keys is None else set(keys)
         objects: list[SceneObject] = []
         ids: dict[int, str] = {}
         for key in sorted(self.nodes):
             node = self.nodes[key]
-            if node.observations < min_observations:
+            if node.observations < min_observations or (wanted is not None and key not in wanted):
                 continue
             oid = f"{room_id}_obj_{len(objects) + 1}"
             ids[key] = oid
@@ -533,3 +778,16 @@ class GlobalSceneGraph:
                 )
             )
         return objects, ids
+
+
+def _union_cells(a: np.ndarray | None, ca: np.ndarray | None, b: np.ndarray | None,
+                 cb: np.ndarray | None) -> tuple[np.ndarray | None, np.ndarray | None]:  # fmt: skip
+    """The union of two cell sets with their view counts added (a count of 1 where none is given)."""
+    if b is None:
+        return a, ca
+    cb = np.ones(len(b), np.int64) if cb is None else cb
+    if a is None:
+        return b, cb
+    ca = np.ones(len(a), np.int64) if ca is None else ca
+    cells, inverse = np.unique(np.concatenate([a, b]), axis=0, return_inverse=True)
+    return cells, np.bincount(inverse.reshape(-1), weights=np.concatenate([ca, cb]), minlength=len(cells)).astype(np.int64)

@@ -18,7 +18,9 @@ detection (:mod:`tsm_kg.perception.global_graph`) compares:
 Beyond the paper, each object also carries the axis-aligned 3-D extent of
 its pixels (robust percentiles of the back-projected mask, less the border
 whose depth may come from the background where depth is coarser than colour,
-or of the box pixels near the centre depth when there is no mask). The geometric
+and less the pixels in another depth layer than the mask's centre
+(:func:`depth_layer`: what a dilated or sloppy mask picks up on the wall
+behind); or of the box pixels near the centre depth when there is no mask). The geometric
 relations (:mod:`tsm_kg.perception.relations`) and the candidate search of
 the global graph need it.
 
@@ -39,8 +41,8 @@ from tsm_kg.perception.detection import FrameDetections
 from tsm_kg.model.frame import Frame
 from tsm_kg.perception.geometry import backproject_pixels, color_to_depth_index, transform_points
 
-__all__ = ["LocalObject", "LocalGraph", "build_local_graph", "centre_cell", "hsv_histogram", "voxel_cells", "HIST_BINS",
-           "VOXEL_SIZE"]
+__all__ = ["LocalObject", "LocalGraph", "build_local_graph", "centre_cell", "depth_layer", "hsv_histogram", "voxel_cells",
+           "HIST_BINS", "VOXEL_SIZE"]
 
 #: Bins per HSV axis (paper IV-C: 8, a 512-cell histogram).
 HIST_BINS = 8
@@ -235,6 +237,32 @@ def _cell_points(lookup, mask_box, inner_box, box, cell):
     return z, uu, vv, valid
 
 
+def depth_layer(z: np.ndarray, keep: np.ndarray, reference: float, *, gap: float = 0.12, relative: float = 0.06) -> np.ndarray:
+    """The pixels of ``z`` under ``keep`` that lie in the same depth layer as depth ``reference``.
+
+    Sorted, the kept depths split into layers wherever two neighbours differ
+    by more than ``max(gap, relative * depth)`` metres; the layer holding
+    ``reference`` (the median depth of the mask's centre) is the object, the
+    others are what a mask that bleeds past the object's outline (a dilated
+    or sloppy detector mask) picked up behind or in front of it.
+
+    >>> z = np.array([[1.0, 1.02, 1.05, 2.5, 2.6]])
+    >>> depth_layer(z, z > 0, 1.02).tolist()
+    [[True, True, True, False, False]]
+    """
+    out = np.zeros(z.shape, dtype=bool)
+    vals = z[keep]
+    if vals.size == 0:
+        return out
+    order = np.sort(vals)
+    breaks = np.diff(order) > np.maximum(gap, relative * order[1:])
+    layer = np.concatenate([[0], np.cumsum(breaks)])
+    ref = layer[min(int(np.searchsorted(order, reference)), len(order) - 1)]
+    lo, hi = order[layer == ref][[0, -1]]
+    out[keep] = (vals >= lo) & (vals <= hi)
+    return out
+
+
 def _thumbnail(crop: np.ndarray, size: int) -> np.ndarray:
     """``crop`` scaled so its longer side is at most ``size`` pixels (a copy, never a view of the frame)."""
     import cv2
@@ -350,6 +378,7 @@ def build_local_graph(
         keep = ze > 0
         if mask_box is not None:
             keep &= inner_box[::step, ::step]
+            keep &= depth_layer(ze, keep, float(np.median(z[valid])))
         else:
             keep &= np.abs(ze - float(np.median(z[valid]))) <= depth_band
         if keep.sum() >= 2:
