@@ -129,8 +129,8 @@ def small_house(labels=("kitchen_1", "living_room_1", "bedroom_1")) -> House:
     return House("small_house", rooms, doors, furniture)
 
 
-#: Exploration of the small house: a few dozen frames at 96x72.
-SETTINGS = ExploreSettings(speed=0.4, fps=1.0, log_interval=1.0, size=(96, 72), turn_rate=72.0)
+#: Exploration of the small house: about a hundred frames at 96x72 (dense enough to see each piece twice).
+SETTINGS = ExploreSettings(speed=0.4, fps=2.0, log_interval=1.0, size=(96, 72), turn_rate=45.0)
 
 
 def words(a: str, b: str) -> float:

@@ -51,29 +51,34 @@ def test_per_room_build_report_and_outputs(rooms_build, small_inputs):
     assert names == ["index.html", "map.png", "report.json", "scene_graphs", "thumbnails", "tsm.json", "tsm.ttl"]
     assert sorted(p.stem for p in (r.out_dir / "scene_graphs").glob("*.png")) == sorted(r.tsm.rooms)
     objects = {o.id for room in r.tsm.rooms.values() for o in room.scene_graph.objects}
-    assert {p.stem for p in (r.out_dir / "thumbnails").glob("*.png")} == objects
+    assert len(objects) == 6 and {p.stem for p in (r.out_dir / "thumbnails").glob("*.png")} == objects
     page = (r.out_dir / "index.html").read_text(encoding="utf-8")
     assert all(room.label in page for room in r.tsm.rooms.values())
+    assert "Frames kept per room" in page and '"kge_kept"' in page
     report = json.loads((r.out_dir / "report.json").read_text())
     assert report == r.report
-    assert list(report["stages"]) == ["config", "topology", "perception", "labels", "write"]
-    assert "split" not in report
-    for room_id, counters in report["rooms"].items():
-        assert set(REPORT_KEYS) <= set(counters) and "frame_ranges" not in counters
-        assert counters["frames"] == 16 and counters["no_pose"] == 2  # the renderer drops two poses a room
-        assert counters["keyframes"] >= 1 and counters["objects"] <= counters["objects_before_merge"]
-        assert counters["detections_kept"] == counters["objects_before_merge"]
-        assert counters["frame"] == "map"  # every rendered sequence has align.txt
+    assert list(report["stages"]) == ["config", "topology", "perception", "rooms", "labels", "write"]
+    assert "split" not in report and report["warnings"] == [] and report["objects_outside"] == 0
+    assert sorted(report["rooms"]) == ["room_1", "room_2", "room_3"]
+    counters = list(report["rooms"].values())
+    assert [list(c)[: len(REPORT_KEYS)] for c in counters] == [list(REPORT_KEYS)] * 3  # FORMATS.md 6 order
+    assert [(c["frames"], c["no_pose"], c["frame"]) for c in counters] == [(16, 2, "map")] * 3  # align.txt: map frame
+    assert not any("frame_ranges" in c for c in counters)
+    assert all(c["keyframes"] >= 1 and 2 <= c["objects"] <= c["objects_before_merge"] for c in counters)
+    assert all(c["abir_kept"] + c["blurry"] == 14 and c["kge_kept"] == c["keyframes"] + c["anchor_frames"]
+               for c in counters)  # fmt: skip
+    assert all(c["sdr_kept"] == c["detections_kept"] > c["objects"] for c in counters)
+    assert [c["objects_moved_out"] for c in counters] == [{}] * 3 and [c["regions_tested"] for c in counters] == [True] * 3
 
 
 def test_per_room_build_objects_in_the_map_frame(rooms_build, kit):
     house = kit.small_house()
     tsm = rooms_build.tsm
     assert [r.label for r in tsm.rooms.values()] == ["kitchen_1", "living_room_1", "bedroom_1"]
-    for room_id, room in tsm.rooms.items():
-        assert room.frame == "map"
-        assert sorted(o.label for o in room.scene_graph.objects) == labels_of(house)[room_id]
-        assert all(near_piece(house, o, room_id) for o in room.scene_graph.objects), room.scene_graph.objects
+    assert [r.frame for r in tsm.rooms.values()] == ["map"] * 3
+    assert {rid: sorted(o.label for o in room.scene_graph.objects) for rid, room in tsm.rooms.items()} == labels_of(house)
+    far = [(rid, o.id) for rid, room in tsm.rooms.items() for o in room.scene_graph.objects if not near_piece(house, o, rid)]
+    assert far == []
 
 
 def test_outputs_read_back(rooms_build):
@@ -92,15 +97,16 @@ def test_exploration_build_frame_ranges_match_the_truth(explore_build, small_inp
     r = explore_build
     truth = read_explore_truth(small_inputs / "explore")
     assert truth.tour == ("room_1", "room_2", "room_3") and truth.doors == ("door_1", "door_2")
+    assert sorted(r.report["rooms"]) == ["room_1", "room_2", "room_3"]
     assigned: dict[int, str] = {}
+    counts = []
     for room_id, counters in r.report["rooms"].items():
         ranges = counters["frame_ranges"]
-        assert ranges and all(a <= b for a, b in ranges)
         frames = [i for a, b in ranges for i in range(a, b + 1)]
-        assert counters["frames"] == len(frames)  # the slice reads exactly its frames
-        for i in frames:
-            assert i not in assigned
-            assigned[i] = room_id
+        counts.append((counters["frames"], len(frames), all(a <= b for a, b in ranges)))
+        assigned.update({i: room_id for i in frames})
+    assert all(n == m > 0 and ok for n, m, ok in counts)  # the slice reads exactly its frames
+    assert sum(m for _, m, _ in counts) == len(assigned)  # no frame in two rooms
     assert sorted(assigned) == list(range(truth.n_frames))  # door frames kept by their side
     right = sum(assigned[i] == room for i, room in enumerate(truth.frame_rooms))
     assert right / truth.n_frames >= 0.97
@@ -110,15 +116,34 @@ def test_exploration_build_frame_ranges_match_the_truth(explore_build, small_inp
     # lingering in door_1 steps across its line and back; the turn-back in door_2 crosses nothing
     assert through.count(("door_1", "room_1", "room_2")) == through.count(("door_1", "room_2", "room_1")) + 1 >= 2
     assert through[-1] == ("door_2", "room_2", "room_3") and through.count(("door_2", "room_2", "room_3")) == 1
-    assert list(r.report["stages"]) == ["config", "topology", "split", "perception", "labels", "write"]
+    assert list(r.report["stages"]) == ["config", "topology", "split", "perception", "rooms", "labels", "write"]
 
 
-def test_exploration_build_objects_per_room(explore_build, kit):
+def test_exploration_build_files_objects_seen_through_doors_under_their_rooms(explore_build, kit):
+    """The video of each room also shows the next room's furniture through the open door (see tests/sim)."""
     house = kit.small_house()
-    for room_id, room in explore_build.tsm.rooms.items():
-        assert room.frame == "map"
-        assert sorted({o.label for o in room.scene_graph.objects}) == sorted(set(labels_of(house)[room_id]))
-        assert all(near_piece(house, o, room_id) for o in room.scene_graph.objects)
+    tsm = explore_build.tsm
+    assert [r.frame for r in tsm.rooms.values()] == ["map"] * 3
+    assert {rid: sorted({o.label for o in room.scene_graph.objects}) for rid, room in tsm.rooms.items()} == \
+        {rid: sorted(set(labels)) for rid, labels in labels_of(house).items()}  # fmt: skip
+    far = [(rid, o.id) for rid, room in tsm.rooms.items() for o in room.scene_graph.objects if not near_piece(house, o, rid)]
+    assert far == []
+    moved = {rid: c["objects_moved_out"] for rid, c in explore_build.report["rooms"].items()}
+    assert sum(sum(m.values()) for m in moved.values()) >= 1  # something seen through a door went to its room
+
+
+def test_abir_that_rejects_most_frames_warns_and_reports(small_inputs, tmp_path, kit, capsys):
+    cfg = tmp_path / "strict.yaml"
+    cfg.write_text((small_inputs / "rooms.yaml").read_text().replace("topology.yaml", str(small_inputs / "topology.yaml"))
+                   .replace("scans/", str(small_inputs / "scans") + "/")
+                   + "perception:\n  abir_mode: paper\n  abir_offset: 100000.0\n")  # fmt: skip
+    r = build(cfg, tmp_path / "out", jobs=1, quiet=True, word_similarity=kit.words)
+    assert len(r.warnings) == 3 and r.warnings == r.report["warnings"]
+    assert r.warnings[0].startswith("room room_1: ABIR (paper) rejected 14 of 14 frames as blurry (100%)")
+    assert r.report["rooms"]["room_1"]["abir_warning"] == r.warnings[0]
+    assert main(["build", str(cfg), "-o", str(tmp_path / "cli"), "--quiet", "--jobs", "1"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 3 and all(line.startswith("tsm-kg: warning: room room_") for line in err)
 
 
 def _tree(folder):
@@ -260,7 +285,7 @@ def test_build_killed_while_writing_keeps_the_old_out(small_inputs, tmp_path, ki
 import pathlib, time
 import tsm_kg.viz.html as html
 
-def hang(tsm, out_dir):
+def hang(tsm, out_dir, report=None):
     # tsm.json, tsm.ttl and the pictures are already in the temporary folder
     pathlib.Path({str(flag)!r}).write_text(str(out_dir))
     time.sleep(600)

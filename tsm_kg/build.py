@@ -16,6 +16,12 @@ Stages, each timed in ``report.json``'s ``stages``:
     each room's scene graph from its sequence or its slices of the video
     (:func:`tsm_kg.perception.pipeline.build_room_graph`), rooms in parallel
     over a process pool (``jobs``, default: the machine's cores);
+``rooms``
+    every object moves to the room whose free-space region (walls and door
+    segments, as door-to-room inference floods them) holds it, joining the
+    node it is the same as there; objects in no region (seen through a
+    window) are dropped and counted (:func:`tsm_kg.perception.rooms.assign_objects`;
+    rooms in their recording's own frame are not tested);
 ``labels``
     rooms that came without a name (empty or ``room_<n>``, as the automatic
     topology gives them) get a category label from their objects
@@ -31,6 +37,11 @@ Object positions are in the map frame when a room's sequence has
 ``align.txt`` or comes from the exploration video (its poses are in the map
 frame), and the room's ``frame`` says ``"map"``; otherwise they stay in the
 sequence's own frame and the room says ``"sequence"``.
+
+Safety net: when ABIR rejects more than half of a room's frames, the build
+says so in one warning line naming the room and the figures
+(:attr:`BuildResult.warnings`; ``tsm-kg build`` prints it to stderr) and in
+``report.json`` (the room's ``abir_warning`` and the top-level ``warnings``).
 """
 
 from __future__ import annotations
@@ -65,6 +76,7 @@ class BuildResult:
     report: dict[str, Any]
     files: dict[str, Path] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
     def format(self) -> str:
         """The summary ``tsm-kg build`` prints."""
@@ -216,6 +228,11 @@ def build(
     results = _run_jobs(room_jobs, jobs, progress, word_similarity)
     stages["perception"] = time.perf_counter() - t0
 
+    t0 = time.perf_counter()
+    results = _assign_rooms(results, grid, annotation, str(cfg.topology))
+    stages["rooms"] = time.perf_counter() - t0
+
+    warnings_: list[str] = []
     rooms: dict[str, Room] = {}
     report_rooms: dict[str, Any] = {}
     thumbnails: dict[str, Any] = {}
@@ -227,16 +244,18 @@ def build(
             else:
                 notes.append(f"the exploration video gives room {room_id} no frames: its scene graph is empty")
             continue
-        graph, rep = results[room_id]
-        thumbnails.update(rep.pop(_THUMBNAILS, {}))
-        frame = rep.get("frame", CoordinateFrame.SEQUENCE)
-        rooms[room_id] = Room(room.id, room.label, room.position, graph, frame, room.label_confidence)
-        entry = {k: rep[k] for k in REPORT_KEYS}
-        entry["frame"] = frame
-        entry["relations"] = len(graph.relations)
+        res = results[room_id]
+        graph, rep = res.graph, res.report
+        thumbnails.update({oid: res.nodes.nodes[key].thumbnail for key, oid in res.ids.items()
+                           if getattr(res.nodes.nodes[key], "thumbnail", None) is not None})  # fmt: skip
+        rooms[room_id] = Room(room.id, room.label, room.position, graph, rep.frame, room.label_confidence)
+        entry = room_entry(res)
         if cfg.exploration is not None:
             entry["frame_ranges"] = [[a, b] for a, b in ranges.get(room_id, [])]
-        entry["seconds"] = rep.get("seconds", {})
+        warning = abir_warning(room_id, res)
+        if warning is not None:
+            entry["abir_warning"] = warning
+            warnings_.append(warning)
         report_rooms[room_id] = entry
     tsm = TSM(TopoMap(rooms, dict(topo_tsm.topo.doors), topo_tsm.topo.edges), topo_tsm.name, topo_tsm.map)
 
@@ -248,8 +267,10 @@ def build(
     report: dict[str, Any] = {"rooms": report_rooms, "stages": {}}
     if split_info is not None:
         report["split"] = split_info
+    report["objects_outside"] = sum(e.get("objects_outside", 0) for e in report_rooms.values())
+    report["warnings"] = warnings_
     files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails)
-    return BuildResult(out, tsm, report, files, notes)
+    return BuildResult(out, tsm, report, files, notes, warnings_)
 
 
 # --------------------------------------------------------------------------- stages
@@ -356,7 +377,7 @@ def _label_table(labels: Sequence[str], ignore: frozenset[str]) -> LabelTable:
 
 
 def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
-              word_similarity: Callable[[str, str], float] | None) -> dict[str, tuple[Any, dict]]:
+              word_similarity: Callable[[str, str], float] | None) -> dict[str, Any]:
     """Run the perception of every room, in worker processes when ``jobs`` > 1."""
     from dataclasses import replace
 
@@ -373,7 +394,7 @@ def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
         ignore = PerceptionParams.from_mapping(room_jobs[0].perception).ignore_set() if room_jobs else frozenset()
         return _label_table(labels, ignore)
 
-    results: dict[str, tuple[Any, dict]] = {}
+    results: dict[str, Any] = {}
     if n == 1:
         sim = similarity()
         with tqdm(total=len(room_jobs), desc="perception", unit="room", disable=not progress) as bar:
@@ -419,30 +440,58 @@ def _worker_init() -> None:
         pass
 
 
-_THUMBNAILS = "_thumbnails"
-
-
-def _room_job(job: RoomJob) -> tuple[Any, dict]:
-    """Worker: one room's scene graph and counters (runs in a worker process)."""
+def _room_job(job: RoomJob) -> Any:
+    """Worker: one room's :class:`~tsm_kg.perception.pipeline.RoomResult` (runs in a worker process)."""
     from tsm_kg.perception.detectors import get_detector
     from tsm_kg.perception.pipeline import PerceptionParams, build_room_graph
 
     params = PerceptionParams.from_mapping(job.perception)
     detector = get_detector(job.detector, **job.detector_options)
-    sequence = _open_sequence(job)
-    details: dict[str, Any] = {}
-    graph, report = build_room_graph(sequence, params, detector, progress=job.progress, room_id=job.room_id,
-                                     word_similarity=job.word_similarity, details=details)  # fmt: skip
-    # Crops travel back with the counters (popped before report.json is written) for the HTML page.
-    nodes = details["global_graph"].nodes
-    report[_THUMBNAILS] = {obj_id: nodes[key].thumbnail for key, obj_id in details["ids"].items()
-                           if getattr(nodes[key], "thumbnail", None) is not None}
-    return graph, report
+    return build_room_graph(_open_sequence(job), params, detector, progress=job.progress, room_id=job.room_id,
+                            word_similarity=job.word_similarity)  # fmt: skip
+
+
+def _assign_rooms(results: dict[str, Any], grid: Any, annotation: Any, source: str) -> dict[str, Any]:
+    """Move each object to the room whose free-space region holds it (:mod:`tsm_kg.perception.rooms`)."""
+    from tsm_kg.perception.rooms import RoomRegions, assign_objects
+
+    if not any(r.report.frame == CoordinateFrame.MAP for r in results.values()):
+        return results
+    return assign_objects(results, RoomRegions.from_annotation(grid, annotation, source))
+
+
+def room_entry(res: Any) -> dict[str, Any]:
+    """A room's ``report.json`` entry: FORMATS.md 6's counters first, then what else the room reports."""
+    rep = res.report.as_dict()
+    entry = {k: rep[k] for k in REPORT_KEYS}
+    entry.update({k: v for k, v in rep.items() if k not in entry})
+    entry["abir_kept"] = res.report.abir_kept
+    entry["kge_kept"] = res.report.kge_kept
+    entry["sdr_kept"] = res.report.detections_kept
+    entry.update(res.regions)
+    return entry
+
+
+#: ABIR rejecting more than this share of a room's frames prints a warning.
+ABIR_WARNING_SHARE = 0.5
+
+
+def abir_warning(room_id: str, res: Any) -> str | None:
+    """The warning line when ABIR dropped more than half of a room's frames (None otherwise)."""
+    rep = res.report
+    judged = rep.blurry + rep.abir_kept
+    if not judged or rep.blurry <= ABIR_WARNING_SHARE * judged:
+        return None
+    mode = rep.abir.get("mode", "?")
+    other = "paper" if mode == "adaptive" else "adaptive"
+    return (f"room {room_id}: ABIR ({mode}) rejected {rep.blurry} of {judged} frames as blurry "
+            f"({100 * rep.blurry / judged:.0f}%); if they are sharp, set perception: {{abir_mode: {other}}} "
+            f"or {{use_abir: false}} in the build configuration")
 
 
 def _open_sequence(job: RoomJob) -> ScanNetSequence:
     if job.frames is None:
-        return ScanNetSequence(job.sequence, fps=job.fps)
+        return ScanNetSequence(job.sequence, fps=job.fps, lazy_labels=True)
     return _VideoSlice(job.sequence, job.frames, fps=job.fps, in_map=job.in_map)
 
 
@@ -454,7 +503,7 @@ class _VideoSlice(ScanNetSequence):
     """
 
     def __init__(self, path: str, keep: Sequence[int], *, fps: float, in_map: bool) -> None:
-        super().__init__(path, fps=fps)
+        super().__init__(path, fps=fps, lazy_labels=True)
         self._rank = {index: rank for rank, index in enumerate(self.indices)}
         wanted = set(keep)
         self.indices = [i for i in self.indices if i in wanted]
@@ -500,7 +549,7 @@ def _write(tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path
         if thumbnails:
             write_thumbnails(thumbnails, tmp)
         write_pictures(tsm, grid, tmp)
-        write_html(tsm, tmp)
+        write_html(tsm, tmp, report=report)
         stages["write"] = time.perf_counter() - t0
         report["stages"] = {k: round(v, 3) for k, v in stages.items()}
         (tmp / "report.json").write_text(json.dumps(report, indent=1, allow_nan=False) + "\n", encoding="utf-8")

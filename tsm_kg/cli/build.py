@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 
@@ -40,5 +41,7 @@ def _build(args: argparse.Namespace) -> int:
 
     result = build(args.config, args.out, jobs=args.jobs, quiet=args.quiet,
                    door_frames="drop" if args.drop_door_frames else "side")
+    for warning in result.warnings:
+        print(f"tsm-kg: warning: {warning}", file=sys.stderr)
     print(result.out_dir if args.quiet else result.format())
     return 0

@@ -342,7 +342,8 @@ class RoomResult:
     the global graph holding exactly the objects of ``graph`` (``ids``: node
     key -> object id); ``learned`` the voted learned relations between node
     keys, kept so that :func:`compose` can rebuild the graph after nodes
-    have moved between rooms.
+    have moved between rooms; ``regions`` what
+    :func:`tsm_kg.perception.rooms.assign_objects` did to the room.
     """
 
     room_id: str
@@ -352,6 +353,7 @@ class RoomResult:
     ids: dict[int, str]
     learned: list[tuple[int, str, int, float]]
     params: PerceptionParams
+    regions: dict[str, Any] = field(default_factory=dict)
 
 
 def compose(nodes: GlobalSceneGraph, learned: Iterable[tuple[int, str, int, float]], params: PerceptionParams,

@@ -9,7 +9,9 @@ build kept them) are embedded as ``data:`` URIs. Where the build kept no
 thumbnail the object's row says "no crop".
 
 What it shows: a list of rooms (label, id, and the confidence of an
-automatic label); for the chosen room its scene-graph picture, its objects
+automatic label); a table of how many of each room's frames ABIR, KGE and
+SDR kept (from the build's ``report.json``); for the chosen room the same
+counts and any ABIR warning, its scene-graph picture, its objects
 (thumbnail, label, id, position, top labels) and relations; a route finder
 between any two rooms (the route text, nodes and distance); the map; and a
 question box. Questions go to ``ask?q=`` on the server the page came from,
@@ -73,9 +75,19 @@ def all_routes(tsm: TSM) -> dict[str, dict[str, Any]]:
     return out
 
 
-def page_data(tsm: TSM, out_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
-    """The JSON the page embeds: the TSM, all routes and the pictures found in ``out_dir``."""
+#: The per-room counters of ``report.json`` the page shows (what each stage kept of a room's frames).
+FRAME_COUNTS = ("frames", "blurry", "abir_kept", "kge_kept", "sdr_kept", "objects")
+
+
+def page_data(tsm: TSM, out_dir: str | os.PathLike[str] | None = None,
+              report: dict[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
+    """The JSON the page embeds: the TSM, all routes, the pictures found in ``out_dir`` and the build's counters.
+
+    With the build's ``report`` (``report.json``), each room also carries how
+    many of its frames ABIR, KGE and SDR kept, and any warning.
+    """
     out = Path(out_dir) if out_dir is not None else None
+    per_room = (report or {}).get("rooms", {})
     thumbs = out / "thumbnails" if out is not None else None
     rooms = []
     for room in tsm.rooms.values():
@@ -97,6 +109,8 @@ def page_data(tsm: TSM, out_dir: str | os.PathLike[str] | None = None) -> dict[s
                 {"subject": r.subject, "predicate": r.predicate, "object": r.object, "score": round(r.score, 3)}
                 for r in room.scene_graph.relations
             ],
+            "counts": ({k: per_room[room.id].get(k) for k in FRAME_COUNTS} if room.id in per_room else None),
+            "warning": per_room.get(room.id, {}).get("abir_warning"),
         })
     doors = [{"id": d.id, "rooms": list(d.rooms), "position": list(d.position)} for d in tsm.doors.values()]
     return {
@@ -135,6 +149,10 @@ function showRoom(id) {
   const conf = r.confidence === null ? 'label given by a person' : 'automatic label, confidence ' + r.confidence.toFixed(2);
   $('room-meta').textContent = conf + '; ' + r.objects.length + ' objects, ' + r.relations.length + ' relations; doors: '
     + (r.doors.join(', ') || 'none') + (r.frame === 'sequence' ? '; object positions in the room\'s own sequence frame' : '');
+  const c = r.counts;
+  $('room-frames').textContent = c ? 'frames ' + c.frames + ': ABIR kept ' + c.abir_kept + ' (' + c.blurry + ' blurry), KGE kept '
+    + c.kge_kept + ' for detection, SDR kept ' + c.sdr_kept + ' detections; ' + c.objects + ' objects'
+    + (r.warning ? '. Warning: ' + r.warning : '') : 'no perception counters in this build';
   const pic = $('room-picture'); pic.innerHTML = '';
   if (r.picture) { const i = el('img'); i.src = r.picture; i.className = 'sg'; i.alt = 'scene graph of ' + r.label; pic.appendChild(i); }
   else pic.appendChild(el('p', 'no scene-graph picture in this build', 'muted'));
@@ -180,6 +198,14 @@ function init() {
   $('title').textContent = D.name;
   const objs = D.rooms.reduce((n, r) => n + r.objects.length, 0);
   $('summary').textContent = D.rooms.length + ' rooms, ' + D.doors.length + ' doors, ' + D.edges + ' edges, ' + objs + ' objects';
+  const ct = $('counts');
+  for (const r of D.rooms) {
+    if (!r.counts) continue;
+    const tr = el('tr'); tr.appendChild(el('td', name(r)));
+    for (const k of ['frames', 'abir_kept', 'kge_kept', 'sdr_kept', 'objects']) tr.appendChild(el('td', String(r.counts[k])));
+    ct.appendChild(tr);
+  }
+  if (!ct.children.length) $('frames-section').style.display = 'none';
   const nav = $('rooms');
   for (const r of D.rooms) {
     const b = el('button', name(r)); b.dataset.room = r.id;
@@ -211,9 +237,12 @@ _BODY = """<header><h1 id="title">{title}</h1><div id="summary"></div></header>
 <p id="route-text" class="route"></p><p id="route-nodes" class="muted"></p></section>
 <section><h2>Ask</h2><form id="ask"><input id="q" size="50" placeholder="how do I get to the kitchen?">
 <button>ask</button></form><pre id="answer" class="muted">Questions are answered by tsm-kg serve.</pre></section>
-<section><h2 id="room-title"></h2><div id="room-meta" class="muted"></div><div id="room-picture"></div>
+<section><h2 id="room-title"></h2><div id="room-meta" class="muted"></div><div id="room-frames" class="muted"></div>
+<div id="room-picture"></div>
 <h3>Objects</h3><table><thead><tr><th>crop</th><th>label</th><th>id</th><th>position (m)</th><th>top labels</th></tr></thead>
 <tbody id="objects"></tbody></table><h3>Relations</h3><ul id="relations"></ul></section>
+<section id="frames-section"><h2>Frames kept per room</h2><table><thead><tr><th>room</th><th>frames</th>
+<th>ABIR kept</th><th>KGE kept</th><th>SDR kept (detections)</th><th>objects</th></tr></thead><tbody id="counts"></tbody></table></section>
 <section><h2>Map</h2><div id="map"></div></section>
 </main></div>"""
 
@@ -231,13 +260,14 @@ def render_html(data: dict[str, Any]) -> str:
     )
 
 
-def write_html(tsm: TSM, out_dir: str | os.PathLike[str]) -> Path:
+def write_html(tsm: TSM, out_dir: str | os.PathLike[str], report: dict[str, Any] | None = None) -> Path:
     """Write ``out_dir/index.html`` for ``tsm`` (atomically), embedding the pictures already in ``out_dir``.
 
     Call it after :func:`tsm_kg.viz.pictures.write_pictures` so the page
-    carries them. Returns the page's path.
+    carries them; ``report`` (the build's ``report.json``) adds the per-room
+    frame counts. Returns the page's path.
     """
     out = Path(out_dir)
     path = out / "index.html"
-    atomic_write(path, render_html(page_data(tsm, out)).encode("utf-8"))
+    atomic_write(path, render_html(page_data(tsm, out, report)).encode("utf-8"))
     return path
