@@ -81,3 +81,84 @@ def test_bad_params_and_images():
         AbirParams(ema_start="one")
     with pytest.raises(ValueError, match=r"got shape \(2, 2, 4\)"):
         to_grey(np.zeros((2, 2, 4), np.uint8))
+
+
+# --------------------------------------------------------------------------- the adaptive (scale-free) mode
+
+from tsm_kg.perception.abir import AdaptiveAbir, AdaptiveAbirParams, gradient_energy, make_abir, sharpness_ratio  # noqa: E402
+
+
+def _scene(seed, shape, gain=1.0, offset=0.0):
+    """Blocks of random grey (sharp edges), at any size, contrast and brightness."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    blocks = rng.integers(40, 216, (12, 16)).astype(np.float32)
+    img = cv2.resize(blocks, (shape[1], shape[0]), interpolation=cv2.INTER_NEAREST)
+    return np.clip(img * gain + offset, 0, 255).astype(np.uint8)
+
+
+def _motion(img, length):
+    import cv2
+
+    k = np.zeros((length, length), np.float32)
+    k[length // 2] = 1.0 / length
+    return cv2.filter2D(img, -1, k)
+
+
+def test_sharpness_ratio_by_hand():
+    img = np.zeros((5, 6), np.uint8)
+    img[:, 3:] = 8
+    # along the edge (90 degrees) nothing changes: s = ln(1 / 1) = 0; across it and on both diagonals the
+    # central difference is 8 in 2 of the 6 columns: G_d = (2 / 6) * 64 / 4, and the mean over the four is 3/4 of it
+    assert sharpness_ratio(img) == pytest.approx((0.0, math.log(1 + 0.75 * (2 / 6) * 64 / 4)))
+    assert gradient_energy(img) == pytest.approx(16 * 2 / 6)
+
+
+@pytest.mark.parametrize("shape", [(120, 160), (480, 640)])
+@pytest.mark.parametrize("gain", [0.3, 1.0])
+def test_a_blurred_run_inside_a_sharp_sequence_is_rejected_at_any_size_and_contrast(shape, gain):
+    blurred = {9, 10, 11, 12, 20}
+    length = max(5, shape[1] // 32)
+    abir = AdaptiveAbir()
+    verdicts = []
+    for i in range(30):
+        img = _scene(i, shape, gain)
+        verdicts.append(abir.update(_motion(img, length) if i in blurred else img).sharp)
+    assert {i for i, ok in enumerate(verdicts) if not ok} == blurred
+    # the paper's fixed g and b do not carry across sizes and contrasts: at least one of these four it gets wrong
+    paper = Abir()
+    wrong = [paper.update(_motion(_scene(i, shape, gain), length) if i in blurred else _scene(i, shape, gain)).sharp
+             != (i not in blurred) for i in range(30)]  # fmt: skip
+    assert len(wrong) == 30
+
+
+def test_a_sharp_low_texture_sequence_is_kept_and_a_bare_wall_too():
+    rng = np.random.default_rng(3)
+    abir = AdaptiveAbir()
+    kept = []
+    for i in range(30):
+        img = (120 + rng.random((48, 64)) * 12).astype(np.uint8)  # weak texture throughout
+        if i == 15:
+            img = np.full((48, 64), 128, np.uint8)  # nothing at all: no evidence of blur
+        kept.append(abir.update(img).sharp)
+    assert all(kept)
+
+
+def test_a_new_regime_is_relearnt_after_a_window_of_rejections():
+    import cv2
+
+    abir = AdaptiveAbir(AdaptiveAbirParams(window=5, warmup=3))
+    sharp = [_scene(i, (96, 128)) for i in range(6)]
+    soft = [cv2.GaussianBlur(_scene(i, (96, 128)), (0, 0), 3) for i in range(10, 22)]  # a softer camera from now on
+    verdicts = [abir.update(img).sharp for img in sharp + soft]
+    assert verdicts[:6] == [True] * 6 and verdicts[6:11] == [False] * 5  # five rejections in a row ...
+    assert abir.relearnt == 1 and all(verdicts[11:])  # ... then the soft frames are the sequence's normal
+    with pytest.raises(ValueError, match="window must be >= 3"):
+        AdaptiveAbirParams(window=2)
+
+
+def test_make_abir_modes():
+    assert isinstance(make_abir("paper"), Abir) and isinstance(make_abir(), AdaptiveAbir)
+    with pytest.raises(ValueError, match="mode must be one of adaptive, paper"):
+        make_abir("magic")

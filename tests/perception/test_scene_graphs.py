@@ -307,21 +307,29 @@ def test_merge_updates_labels_gaussian_histogram_points_thumbnail():
             temp_id=temp, labels=labels, mean=m, var=np.asarray(var, float), points=points,
             hist=np.asarray(hist, float), thumbnail=np.full((2, 2, 3), thumb_value, np.uint8),
             lo=m - 0.3, hi=m + 0.3, instance=None, score=labels[0][1], label=labels[0][0], frame_index=0,
+            box=(0.0, 0.0, 4.0, 4.0),
         )  # fmt: skip
 
     g = GlobalSceneGraph(word_similarity=cheap_words)
     g.merge([obj(0, (("chair", 0.6), ("sofa", 0.3)), [0, 0, 0], [0.01, 0.01, 0.01], 10, [4, 0], 1)])
+    assert g.nodes[0].observations == 1
     mapping = g.merge([obj(5, (("sofa", 0.9), ("chair", 0.5)), [0.1, 0, 0], [0.01, 0.01, 0.01], 30, [0, 4], 2)])
     assert mapping == {5: 0}
     node = g.nodes[0]
-    assert node.top_labels(5) == [("sofa", 0.9), ("chair", 0.6)]  # union, best score per label
+    # label voting: each label's scores summed over the observations (sofa 0.3 + 0.9, chair 0.6 + 0.5), shown as
+    # the mean score an observation gave it
+    assert node.votes == pytest.approx({"sofa": 1.2, "chair": 1.1})
+    assert node.top_labels(5) == [("sofa", pytest.approx(0.6)), ("chair", pytest.approx(0.55))]
     assert node.mean == pytest.approx([0.075, 0, 0])  # (10 * 0 + 30 * 0.1) / 40
     # pooled variance: (10 (0.01 + 0.075^2) + 30 (0.01 + 0.025^2)) / 40
     assert node.var[0] == pytest.approx(0.011875)
     assert node.points == 40 and node.hist.tolist() == [4, 4]
     assert int(node.thumbnail[0, 0, 0]) == 2  # the best label came with the new object
     g.merge([obj(1, (("chair", 0.7),), [0.1, 0, 0], [0.01, 0.01, 0.01], 10, [4, 4], 3)])
-    assert int(g.nodes[0].thumbnail[0, 0, 0]) == 2  # sofa 0.9 still best: thumbnail kept
+    assert int(g.nodes[0].thumbnail[0, 0, 0]) == 3  # chair 0.7 beats the node's best mean score (sofa 0.6): replaced
+    assert g.nodes[0].label == "chair"  # the votes now say chair: 0.6 + 0.5 + 0.7 against sofa 0.3 + 0.9
+    g.merge([obj(2, (("sofa", 0.5),), [0.1, 0, 0], [0.01, 0.01, 0.01], 10, [4, 4], 4)])
+    assert int(g.nodes[0].thumbnail[0, 0, 0]) == 3  # 0.5 is below the best mean score (chair 0.6): kept
 
 
 def _view(temp, lo, hi, label="bed"):
@@ -329,7 +337,7 @@ def _view(temp, lo, hi, label="bed"):
     return SimpleNamespace(
         temp_id=temp, labels=((label, 1.0),), mean=(lo + hi) / 2, var=np.full(3, 0.01), points=100,
         hist=np.ones(4), thumbnail=np.zeros((1, 1, 3), np.uint8), lo=lo, hi=hi, instance=temp, score=1.0,
-        label=label, frame_index=0,
+        label=label, frame_index=0, box=(10.0 * temp, 0.0, 10.0 * temp + 5, 5.0),
     )  # fmt: skip
 
 
@@ -357,16 +365,23 @@ def test_two_objects_of_one_frame_never_end_in_one_node():
     assert len(set(g2.values())) == 2
 
 
-def test_one_node_takes_one_object_per_frame():
+def test_one_node_takes_one_object_per_frame_and_a_split_piece_rejoins_it():
     g = GlobalSceneGraph(word_similarity=cheap_words)
     frame = render([CHAIR], _orbit(1)[0], K160)
     a = _local(frame).objects[0]
     g.merge([a])
-    b = _local(frame).objects[0]
-    c = _local(frame).objects[0]
-    c.temp_id = 1
-    mapping = g.merge([b, c])
-    assert sorted(mapping.values()) == [0, 1]  # one goes to the node, the twin becomes a new node
+    # one frame, the chair's mask cut in two: the halves' boxes abut, both lie inside the node
+    x0, y0, x1, y1 = a.box
+    mid = (x0 + x1) / 2
+    left, right = _local(frame).objects[0], _local(frame).objects[0]
+    left.box, right.box, right.temp_id = (x0, y0, mid, y1), (mid, y0, x1, y1), 1
+    assert g.merge([left, right]) == {0: 0, 1: 0} and len(g) == 1
+    assert g.nodes[0].observations == 2  # the piece adds no observation of its own
+    # a second chair-sized object whose box does not touch the one that matched stays a node of its own
+    twin = _local(frame).objects[0]
+    other = _local(frame).objects[0]
+    other.temp_id, other.box = 1, (x1 + 20, y0, x1 + 40, y1)
+    assert sorted(g.merge([twin, other]).values()) == [0, 1]
 
 
 def test_scene_objects_ids_and_min_observations():
@@ -413,8 +428,9 @@ def room_frames():
 def test_pipeline_room_graph_and_report(room_frames):
     align = np.eye(4)
     align[:3, 3] = (10.0, 0.0, 0.0)  # sequence frame -> map frame: 10 m along x
-    graph, report = build_room_graph(Sequence(room_frames, align), progress=False, room_id="room_1",
-                                     word_similarity=cheap_words)  # fmt: skip
+    result = build_room_graph(Sequence(room_frames, align), progress=False, room_id="room_1",
+                              word_similarity=cheap_words)  # fmt: skip
+    graph, report = result.graph, result.report.as_dict()
     labels = sorted(o.label for o in graph.objects)
     assert labels == ["chair", "cup", "table"]
     by_label = {o.label: o for o in graph.objects}
@@ -425,17 +441,20 @@ def test_pipeline_room_graph_and_report(room_frames):
     assert report["frame"] == "map" and report["frames"] == 42 and report["no_pose"] == 2
     assert report["keyframes"] + report["anchor_frames"] + report["garbage_frames"] + report["blurry"] == 40
     assert report["detections_rejected"]["ignored_label"] > 0  # the floor
-    assert report["objects"] == 3 and report["objects_before_merge"] == report["detections_kept"] >= 3
+    # the three pieces are detected in every processed frame: detections add up, nodes do not
+    assert report["objects"] == 3 <= report["objects_before_merge"] < report["detections_kept"]
+    assert report["unsupported"] == report["objects_before_merge"] - 3 - report["rivals_folded"]
     assert [o.id for o in graph.objects] == [f"room_1_obj_{n}" for n in (1, 2, 3)]
-    again, _ = build_room_graph(Sequence(room_frames, align), progress=False, room_id="room_1",
-                                word_similarity=cheap_words)  # fmt: skip
-    assert again == graph  # deterministic
+    assert set(result.ids.values()) == {o.id for o in graph.objects} and len(result.nodes) == 3
+    again = build_room_graph(Sequence(room_frames, align), progress=False, room_id="room_1",
+                             word_similarity=cheap_words)  # fmt: skip
+    assert again.graph == graph  # deterministic
 
 
 def test_pipeline_sequence_frame_without_align(room_frames):
-    graph, report = build_room_graph(Sequence(room_frames[:10]), progress=False, word_similarity=cheap_words)
-    assert report["frame"] == "sequence"
-    assert {o.label: o for o in graph.objects}["table"].position[0] == pytest.approx(2.05, abs=0.5)
+    result = build_room_graph(Sequence(room_frames[:20]), progress=False, word_similarity=cheap_words)
+    assert result.report.frame == "sequence"
+    assert {o.label: o for o in result.graph.objects}["table"].position[0] == pytest.approx(2.05, abs=0.5)
 
 
 class NoisyScores:
@@ -474,8 +493,9 @@ class WithRelations:
 
 
 def test_pipeline_learned_relations_prior_and_votes(room_frames):
-    graph, report = build_room_graph(Sequence(room_frames), PerceptionParams(), WithRelations(), progress=False,
-                                     word_similarity=cheap_words)  # fmt: skip
+    result = build_room_graph(Sequence(room_frames), PerceptionParams(), WithRelations(), progress=False,
+                              word_similarity=cheap_words)  # fmt: skip
+    graph, report = result.graph, result.report.as_dict()
     rels = {(graph.object(r.subject).label, r.predicate, graph.object(r.object).label) for r in graph.relations}
     # the default prior knows chair-table without "on": Pr = 0 < 0.5, rejected in every frame
     assert ("chair", "on", "table") not in rels and report["relations_rejected"] > 0
@@ -483,8 +503,9 @@ def test_pipeline_learned_relations_prior_and_votes(room_frames):
     assert ("cup", "on", "table") in rels
     # cup-chair is a pair the prior does not know: kept with the detector's score ("unknown_pairs: keep")
     assert ("cup", "beside", "chair") in rels
-    strict, rep2 = build_room_graph(Sequence(room_frames), PerceptionParams(unknown_pairs="reject"), WithRelations(),
-                                    progress=False, word_similarity=cheap_words)  # fmt: skip
+    second = build_room_graph(Sequence(room_frames), PerceptionParams(unknown_pairs="reject"), WithRelations(),
+                              progress=False, word_similarity=cheap_words)  # fmt: skip
+    strict, rep2 = second.graph, second.report.as_dict()
     rels2 = {(strict.object(r.subject).label, r.predicate, strict.object(r.object).label) for r in strict.relations}
     assert ("cup", "beside", "chair") not in rels2 and rep2["relations_rejected"] > report["relations_rejected"]
 
@@ -494,12 +515,13 @@ def test_table2_sweep(room_frames):
     threshold up -> more anchor frames."""
     seq = Sequence(room_frames)
     run = lambda **kw: build_room_graph(seq, PerceptionParams(**kw), NoisyScores(), progress=False,
-                                        word_similarity=cheap_words)  # fmt: skip
-    nodes = [len(run(same_node_threshold=t)[0].objects) for t in (0.2, 0.5, 0.8127)]
-    assert nodes[0] <= nodes[1] < nodes[2]
-    kept = [run(object_threshold=t)[1]["detections_kept"] for t in (0.15, 0.25, 0.35)]
+                                        word_similarity=cheap_words).report  # fmt: skip
+    # the support rule would drop the extra nodes a high threshold makes (each is seen once): count them before it
+    created = [run(same_node_threshold=t).objects_before_merge for t in (0.2, 0.5, 0.8127)]
+    assert created[0] <= created[1] < created[2]
+    kept = [run(object_threshold=t).detections_kept for t in (0.15, 0.25, 0.35)]
     assert kept[0] > kept[1] > kept[2]
-    anchors = [run(anchor_threshold=t)[1]["anchor_frames"] for t in (0.25, 0.68, 1.0)]
+    anchors = [run(anchor_threshold=t).anchor_frames for t in (0.25, 0.68, 1.0)]
     assert anchors[0] < anchors[1] < anchors[2]
 
 
@@ -535,7 +557,8 @@ def test_reported_position_is_the_middle_of_the_seen_cells():
         pts = np.stack([xs, np.full_like(xs, 0.01), np.full_like(xs, 0.01)], axis=1)
         m = pts.mean(axis=0)
         return LocalObject(temp, (("bed", 1.0),), (0, 0, 1, 1), m, np.full(3, 0.04), 10, np.ones(8),
-                           np.zeros((1, 1, 3), np.uint8), m - 0.4, m + 0.4, 0, None, voxel_cells(pts))  # fmt: skip
+                           np.zeros((1, 1, 3), np.uint8), pts.min(axis=0), pts.max(axis=0), 0, None,
+                           voxel_cells(pts))  # fmt: skip
 
     g = GlobalSceneGraph(word_similarity=cheap_words, merge_nodes=False)
     g.merge([view(0.0)])

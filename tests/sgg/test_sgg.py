@@ -321,11 +321,14 @@ def test_fnet_backend_and_room_graph(trained, synth, tmp_path):
         get_detector("fnet", weights=ck, vocabulary=names)
     with pytest.raises(ModelError, match="does not exist"):
         get_detector("fnet", weights=tmp_path / "missing.pt")
-    seq = list(frames)
-    params = PerceptionParams(use_abir=False, min_observations=1, unknown_pairs="keep")
-    graph, report = build_room_graph(seq, params, det, progress=False, word_similarity=lambda a, b: float(a == b))
-    assert report["detections_kept"] > 0 and graph.objects
-    assert {o.label for o in graph.objects} <= set(VOCAB["objects"])
+    # the same picture from three camera positions a few centimetres apart: every frame an anchor, so each
+    # object is seen three times and has the support a node needs
+    seq = [Frame(f.index, f.timestamp, f.color, f.depth, np.array([[1, 0, 0, 0.03 * f.index], [0, 1, 0, 0], [0, 0, 1, 0],
+                                                                   [0, 0, 0, 1.0]]), K, K) for f in frames]  # fmt: skip
+    params = PerceptionParams(use_abir=False, min_observations=1, unknown_pairs="keep", anchor_threshold=1.0)
+    result = build_room_graph(seq, params, det, progress=False, word_similarity=lambda a, b: float(a == b))
+    assert result.report.detections_kept > 0 and result.graph.objects
+    assert {o.label for o in result.graph.objects} <= set(VOCAB["objects"])
 
 
 # --------------------------------------------------------------------------- command line

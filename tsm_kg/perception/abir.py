@@ -32,19 +32,22 @@ falls as resolution rises, with smoother texture and with lower exposure.
 is judged against the sequence's own recent sharp frames, on a measure that
 does not scale with resolution, texture or exposure:
 
-- the *sharpness ratio* ``s = ln((V + 1) / (G + 1))``, with ``V`` the
-  Laplacian variance of eq. 10 and ``G`` the mean squared gradient (3x3
-  Sobel, normalised so that a ramp of slope 1 gives 1). Contrast and the amount of texture
-  scale ``V`` and ``G`` alike and cancel; blur of ``w`` pixels divides ``V``
-  by about ``w^3`` but ``G`` by about ``w``, so ``s`` falls by about
-  ``2 ln w``;
+- the *sharpness ratio* ``s``: along each of four directions, the
+  variance ``V_d`` of the second difference (eq. 11's derivative along that
+  direction) over the mean square ``G_d`` of the first difference, as
+  ``ln((V_d + 1) / (G_d + 1))``, and the least of the four
+  (:func:`sharpness_ratio`). Contrast and the amount of texture scale
+  ``V_d`` and ``G_d`` alike and cancel; blur of ``w`` pixels divides ``V_d``
+  by about ``w^3`` but ``G_d`` by about ``w``, so ``s`` falls by about
+  ``2 ln w``; motion blur smears one direction, which the least of the four
+  catches;
 - robust running statistics: the median ``m`` and the median absolute
   deviation (scaled by 1.4826, a standard deviation for normal data) of
   ``s`` over the last ``window`` frames judged sharp;
 - a frame is blurry when ``s < m - max(k * MAD, floor)`` *and* it still
-  has structure: ``ln(G + 1) >= median ln(G + 1) - gate``. A frame of a
-  bare wall has almost no gradient at all, so nothing says it is blurred:
-  it is kept (the low-texture case the paper worries about);
+  has structure: ``ln(G + 1) >= median ln(G + 1) - gate`` and ``G >= 1``.
+  A frame of a bare wall has almost no gradient at all, so nothing says it
+  is blurred: it is kept (the low-texture case the paper worries about);
 - the first ``warmup`` frames are kept while the statistics fill; after
   ``window`` rejections in a row the reference is relearnt from those
   frames (a new regime, such as another room's light, not blur: camera
@@ -212,10 +215,45 @@ def gradient_energy(image: np.ndarray) -> float:
     return total / 64.0
 
 
+_LOG2 = math.log(2.0)  # ln(G + 1) for G = 1: less gradient energy than one grey level squared is no structure
+
+_DIRECTIONS = {
+    "0": (np.array([[1, -2, 1]], np.float32), np.array([[-1, 0, 1]], np.float32)),
+    "90": (np.array([[1], [-2], [1]], np.float32), np.array([[-1], [0], [1]], np.float32)),
+    "45": (np.array([[0, 0, 1], [0, -2, 0], [1, 0, 0]], np.float32), np.array([[0, 0, 1], [0, 0, 0], [-1, 0, 0]], np.float32)),
+    "135": (np.array([[1, 0, 0], [0, -2, 0], [0, 0, 1]], np.float32), np.array([[-1, 0, 0], [0, 0, 0], [0, 0, 1]], np.float32)),
+}
+
+
 def sharpness_ratio(image: np.ndarray) -> tuple[float, float]:
-    """``(s, ln(G + 1))`` of the adaptive mode: ``s = ln((V + 1) / (G + 1))`` (see the module notes)."""
-    V, G = laplacian_variance(image), gradient_energy(image)
-    return math.log((V + 1.0) / (G + 1.0)), math.log(G + 1.0)
+    """``(s, ln(G + 1))`` of the adaptive mode (see the module notes).
+
+    Along each of four directions (0, 45, 90 and 135 degrees) ``V_d`` is the
+    variance of the second difference ``I(p - d) - 2 I(p) + I(p + d)`` and
+    ``G_d`` the mean square of the central difference ``(I(p + d) - I(p - d)) / 2``;
+    ``s = min_d ln((V_d + 1) / (G_d + 1))`` and ``G`` is the mean of the ``G_d``.
+    Taking the least sharp direction catches motion blur, which smears one
+    direction only, as well as defocus, which smears all.
+
+    >>> img = np.zeros((8, 8), np.uint8); img[:, 4:] = 40          # a vertical edge: sharp across, flat along
+    >>> s, log_g = sharpness_ratio(img)
+    >>> round(s, 6), round(log_g, 4)   # along the edge nothing changes: ln(1 / 1); G = 3/4 of (2/8) 1600 / 4
+    (0.0, 4.3307)
+    """
+    import cv2
+
+    grey = to_grey(image)
+    depth = cv2.CV_16S if grey.dtype == np.uint8 else cv2.CV_32F
+    src = grey if grey.dtype == np.uint8 else grey.astype(np.float32)
+    ratios, energies = [], []
+    for second, first in _DIRECTIONS.values():
+        _, v_std = cv2.meanStdDev(cv2.filter2D(src, depth, second, borderType=cv2.BORDER_REFLECT_101))
+        g_mean, g_std = cv2.meanStdDev(cv2.filter2D(src, depth, first, borderType=cv2.BORDER_REFLECT_101))
+        V = float(v_std[0, 0]) ** 2
+        G = (float(g_std[0, 0]) ** 2 + float(g_mean[0, 0]) ** 2) / 4.0
+        ratios.append(math.log((V + 1.0) / (G + 1.0)))
+        energies.append(G)
+    return min(ratios), math.log(sum(energies) / len(energies) + 1.0)
 
 
 @dataclass(frozen=True)
@@ -230,7 +268,7 @@ class AdaptiveAbirParams:
         MADs below the median that a frame's sharpness ratio must fall to be blurry.
     floor : float
         Least drop of the ratio (natural log) that counts as blur, whatever
-        the MAD: 0.5, a factor of 1.65.
+        the MAD: 0.6, a factor of 1.8.
     gate : float
         A frame whose ``ln(G + 1)`` lies more than ``gate`` below the running
         median has too little structure to judge, and is kept.
@@ -243,7 +281,7 @@ class AdaptiveAbirParams:
 
     window: int = 31
     k: float = 3.0
-    floor: float = 0.5
+    floor: float = 0.6
     gate: float = 4.0
     warmup: int = 5
     relearn: int | None = None
@@ -291,7 +329,8 @@ class AdaptiveAbir:
         med = float(np.median(hist))
         mad = 1.4826 * float(np.median(np.abs(hist - med)))
         threshold = med - max(p.k * mad, p.floor)
-        structured = log_g >= float(np.median(np.fromiter(self._g, float))) - p.gate
+        # a frame with (almost) no gradient anywhere holds no evidence of blur: a bare wall stays
+        structured = log_g >= max(float(np.median(np.fromiter(self._g, float))) - p.gate, _LOG2)
         sharp = s >= threshold or not structured
         if sharp:
             self._run.clear()
