@@ -194,3 +194,38 @@ def test_frames_file_gives_the_split(tmp_path: Path, capsys: pytest.CaptureFixtu
         evaluate_dir(out, truth, frames=frames)
     with pytest.raises(FormatError, match="no such frames file"):
         evaluate_dir(out, truth, frames=tmp_path / "nope.json")
+
+
+def test_per_room_table_found_missed_extra_duplicates_wrong_room():
+    from tsm_kg.evaluate import per_room_lines, room_precision
+    from tsm_kg.model import TSM, Room, SceneGraph, SceneObject, TopoMap
+
+    def obj(oid, label, x, y):
+        return SceneObject(oid, label, (x, y, 0.5))
+
+    truth = {
+        "rooms": {"r1": {"label": "kitchen_1", "position": [1.0, 1.0], "rects": [[0, 0, 3, 3]]},
+                  "r2": {"label": "bedroom_1", "position": [4.0, 1.0], "rects": [[3, 0, 6, 3]]}},
+        "objects": [{"id": "table_1", "label": "table", "room": "r1", "center": [1.0, 1.0, 0.5]},
+                    {"id": "cup_1", "label": "cup", "room": "r1", "center": [2.0, 2.0, 0.5]},
+                    {"id": "bed_1", "label": "bed", "room": "r2", "center": [4.5, 1.5, 0.5]},
+                    {"id": "lamp_1", "label": "lamp", "room": "r2", "center": [5.5, 0.5, 0.5]}],
+    }  # fmt: skip
+    kitchen = SceneGraph((obj("a", "table", 1.1, 1.0), obj("b", "table", 1.0, 1.2), obj("c", "bed", 4.4, 1.5),
+                          obj("d", "sofa", 0.5, 2.5)))  # fmt: skip
+    bedroom = SceneGraph((obj("e", "lamp", 5.5, 0.6),))
+    built = TSM(TopoMap({"room_1": Room("room_1", "kitchen_1", (1.0, 1.0), kitchen),
+                         "room_2": Room("room_2", "bedroom_1", (4.0, 1.0), bedroom)}, {}))  # fmt: skip
+    per_room = evaluate(built, truth)["objects"]["per_room"]
+    assert per_room["room_1"] == {
+        "true_room": "r1", "built": 4, "true": 2, "found": 1, "missed": ["cup"], "extra": ["sofa"],
+        "duplicates": ["table"], "wrong_room": [["bed", "r2"]], "found_elsewhere": [], "precision": 0.25, "recall": 0.5,
+    }  # fmt: skip
+    assert per_room["room_2"]["found"] == 1 and per_room["room_2"]["found_elsewhere"] == [["bed", "room_1"]]
+    assert per_room["room_2"]["missed"] == [] and per_room["room_2"]["recall"] == 0.5
+    assert room_precision(per_room) == 0.4  # 2 of the 5 built objects are in their own room
+    lines = per_room_lines(per_room)
+    assert lines[0] == "objects per room (in the right room: precision 0.400):"
+    assert lines[2].split()[:8] == ["room_1", "r1", "4", "1", "1", "1", "1", "1"]
+    assert "missed: cup; extra: sofa; twice: table; wrong room: bed (of r2)" in lines[2]
+    assert "filed elsewhere: bed (in room_1)" in lines[3]

@@ -22,7 +22,15 @@ count or ratio, worked out as follows.
    (``"frame": "sequence"``) is compared after mapping its objects by the
    truth's ``rooms.<id>.align`` (4x4, sequence to map) where given, and is
    otherwise left out (its objects and the true objects of its true room
-   are counted under ``objects.skipped``).
+   are counted under ``objects.skipped``). Per built room (``objects.per_room``,
+   the table ``tsm-kg evaluate`` prints): objects **found** (matched to a true
+   object of the room's true room), **missed** (true objects of that room
+   that nothing matched), **extra** (matched nothing, not a duplicate),
+   **duplicates**, **wrong room** (matched to a true object of another
+   room: seen through a door and filed under the wrong room) and
+   **filed elsewhere** (true objects of this room matched in another built
+   room), each with the labels; the room's precision is found over built,
+   and :func:`room_precision` the same over all compared rooms.
 3. **Relations.** A built relation ``s p o`` is right when the true
    objects matched to ``s`` and ``o`` have the true relation ``p``.
    Precision and recall per predicate, over the predicates the truth
@@ -77,7 +85,7 @@ from tsm_kg.io.truth import read_truth
 from tsm_kg.model import TSM, CoordinateFrame, category_of
 from tsm_kg.topology.matching import match_points
 
-__all__ = ["evaluate", "evaluate_dir", "match_objects", "summary_lines"]
+__all__ = ["evaluate", "evaluate_dir", "match_objects", "summary_lines", "per_room_lines", "room_precision"]
 
 
 def _ratio(n: float, d: float) -> float | None:
@@ -261,13 +269,47 @@ def _objects(tsm: TSM, truth: Mapping[str, Any], room_map: Mapping[str, str], ra
         "missed": sorted(t[0] for t in true if t[0] not in matched_true),
         "false": sorted(b[0] for b in unmatched if b[0] not in dup),
         "mean_centre_error": round(sum(errors) / len(errors), 6) if errors else None,
+        "median_centre_error": round(float(np.median(errors)), 6) if errors else None,
         "per_label": per_label,
+        "per_room": _per_room(tsm, truth, room_map, sorted(compared), built, true, m, set(dup)),
         "skipped": {"rooms": skipped_rooms,
                     "built_objects": sum(len(tsm.rooms[r].scene_graph.objects) for r in skipped_rooms),
                     "true_objects": sum(1 for t in true_objects if t.get("room") in true_skipped)},
         "map": m,
     }
     return res, m
+
+
+def _per_room(tsm: TSM, truth: Mapping[str, Any], room_map: Mapping[str, str], compared: Sequence[str],
+              built: Sequence[tuple], true: Sequence[tuple], m: Mapping[str, str], dup: set[str]) -> dict[str, Any]:
+    """Per built room: what it found, missed, has extra or twice, and what it holds of other rooms."""
+    true_room = {t["id"]: t.get("room") for t in truth.get("objects", [])}
+    label = {t[0]: t[1] for t in true}
+    where = {b[0]: rid for rid in compared for b in built if b[0] in _ids(tsm, rid)}
+    found_in = {tid: where[bid] for bid, tid in m.items()}
+    out: dict[str, Any] = {}
+    for rid in compared:
+        t_room = room_map.get(rid)
+        mine = [b for b in built if where.get(b[0]) == rid]
+        found = [b for b in mine if b[0] in m and true_room.get(m[b[0]]) == t_room]
+        wrong = [[b[1], true_room.get(m[b[0]])] for b in mine if b[0] in m and true_room.get(m[b[0]]) != t_room]
+        extra = sorted(b[1] for b in mine if b[0] not in m and b[0] not in dup)
+        twice = sorted(b[1] for b in mine if b[0] in dup)
+        own = [t for t in true if true_room.get(t[0]) == t_room]
+        missed = sorted(label[t[0]] for t in own if t[0] not in found_in)
+        elsewhere = sorted([label[t[0]], found_in[t[0]]] for t in own if t[0] in found_in and found_in[t[0]] != rid)
+        out[rid] = {
+            "true_room": t_room, "built": len(mine), "true": len(own), "found": len(found),
+            "missed": missed, "extra": extra, "duplicates": twice, "wrong_room": sorted(wrong),
+            "found_elsewhere": elsewhere,
+            "precision": _ratio(len(found), len(mine)), "recall": _ratio(len(found), len(own)),
+        }
+    return out
+
+
+def room_precision(per_room: Mapping[str, Any]) -> float | None:
+    """Objects in the right room over all built objects of the compared rooms (the per-room object precision)."""
+    return _ratio(sum(r["found"] for r in per_room.values()), sum(r["built"] for r in per_room.values()))
 
 
 def _relations(tsm: TSM, truth: Mapping[str, Any], obj_map: Mapping[str, str], compared: set[str]) -> dict[str, Any]:
@@ -430,6 +472,28 @@ def _f(x: float | None) -> str:
     return "n/a" if x is None else f"{x:.3f}"
 
 
+def per_room_lines(per_room: Mapping[str, Any]) -> list[str]:
+    """The per-room object table: found, missed, extra, duplicates and wrong room, with the labels."""
+    if not per_room:
+        return []
+    lines = [f"objects per room (in the right room: precision {_f(room_precision(per_room))}):",
+             f"  {'room':<9} {'true':<9} {'built':>5} {'found':>5} {'missed':>6} {'extra':>5} {'dup':>3} {'wrong':>5}"
+             f"  {'P':>5} {'R':>5}  labels"]
+    for rid, r in per_room.items():
+        detail = []
+        for key, name in (("missed", "missed"), ("extra", "extra"), ("duplicates", "twice")):
+            if r[key]:
+                detail.append(f"{name}: {', '.join(r[key])}")
+        if r["wrong_room"]:
+            detail.append("wrong room: " + ", ".join(f"{lab} (of {room})" for lab, room in r["wrong_room"]))
+        if r["found_elsewhere"]:
+            detail.append("filed elsewhere: " + ", ".join(f"{lab} (in {room})" for lab, room in r["found_elsewhere"]))
+        lines.append(f"  {rid:<9} {str(r['true_room']):<9} {r['built']:>5} {r['found']:>5} {len(r['missed']):>6} "
+                     f"{len(r['extra']):>5} {len(r['duplicates']):>3} {len(r['wrong_room']):>5}  {_f(r['precision']):>5} "
+                     f"{_f(r['recall']):>5}  {'; '.join(detail)}")
+    return lines
+
+
 def summary_lines(s: Mapping[str, Any]) -> list[str]:
     """The human summary of an evaluation, one line per figure group."""
     o, d, lab = s["objects"], s["doors"], s["labels"]
@@ -437,10 +501,12 @@ def summary_lines(s: Mapping[str, Any]) -> list[str]:
         f"rooms: {s['rooms']['built']} built for {s['rooms']['true']} true ({s['rooms']['true_rooms_found']} found)",
         f"room labels: {lab['right']}/{lab['rooms']} right ({_f(lab['accuracy'])}), {lab['automatic']} automatic",
         f"objects: precision {_f(o['precision'])} recall {_f(o['recall'])} ({o['matched']} matched of {o['built']} built,"
-        f" {o['true']} true), duplicates {o['duplicates']}, mean centre error {_f(o['mean_centre_error'])} m",
+        f" {o['true']} true), duplicates {o['duplicates']}, centre error mean {_f(o['mean_centre_error'])} m,"
+        f" median {_f(o['median_centre_error'])} m",
     ]
     if o["skipped"]["rooms"]:
         lines.append(f"  not compared (sequence frame, no align): {', '.join(o['skipped']['rooms'])}")
+    lines.extend(per_room_lines(o["per_room"]))
     for p, r in s["relations"]["per_predicate"].items():
         lines.append(f"relation {p}: precision {_f(r['precision'])} recall {_f(r['recall'])} ({r['right']}/{r['built']} built right, {r['found']}/{r['true']} true found)")
     lines.append(f"doors: {d['matched']}/{d['true']} matched, rooms right {d['rooms_right']}/{d['matched']}")
