@@ -222,31 +222,61 @@ class GlobalNode:
     groups: set[int] = field(default_factory=set)
     counts: np.ndarray | None = None
     seen_in: set[int] = field(default_factory=set)
+    view_lo: list[np.ndarray] = field(default_factory=list)
+    view_hi: list[np.ndarray] = field(default_factory=list)
 
     def core(self) -> tuple[np.ndarray, np.ndarray]:
-        """The consensus extent: the box of the seen cells that two views or more agree on (once seen 3 times).
+        """The consensus extent: the box of :meth:`agreed_cells`, what the gates compare.
 
         A node's ``lo``/``hi`` are the union of every view's extent, so one bad
         view (a mask that swallowed the neighbouring object) would widen them
         for good; cells seen by one view only drop out of the core once the
-        node has been seen three times. It is what the gates compare.
+        node has been seen three times.
         """
-        if self.voxels is None or len(self.voxels) == 0:
+        cells = self.agreed_cells()
+        if cells is None:
             return self.lo, self.hi
-        cells = self.voxels
+        return cells.min(axis=0) * self.voxel_size, (cells.max(axis=0) + 1) * self.voxel_size
+
+    def agreed_cells(self) -> np.ndarray | None:
+        """The seen cells two views or more agree on, once the node has been seen three times (else all)."""
+        if self.voxels is None or len(self.voxels) == 0:
+            return None
         if self.observations >= 3 and self.counts is not None:
             agreed = self.counts >= 2
             if agreed.any():
-                cells = cells[agreed]
-        return cells.min(axis=0) * self.voxel_size, (cells.max(axis=0) + 1) * self.voxel_size
+                return self.voxels[agreed]
+        return self.voxels
 
     def surface_extent(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per-axis percentiles (``extent_percentiles``) of the centres of the seen cells; ``lo``/``hi`` without cells."""
-        if self.voxels is None or len(self.voxels) == 0:
+        """Per-axis percentiles (``extent_percentiles``) of the seen cells' centres, each cell weighted by its views.
+
+        A cell that ten views saw is surely the object's; one that a single
+        view's bleeding mask added weighs a tenth as much. ``lo``/``hi``
+        without cells.
+        """
+        cells = self.voxels
+        if cells is None or len(cells) == 0:
             return self.lo, self.hi
-        centres = (self.voxels + 0.5) * self.voxel_size
-        lo, hi = np.percentile(centres, self.extent_percentiles, axis=0)
+        centres = (cells + 0.5) * self.voxel_size
+        weights = np.ones(len(cells)) if self.counts is None else self.counts.astype(np.float64)
+        lo, hi = (np.array([_weighted_percentile(centres[:, a], weights, q) for a in range(3)])
+                  for q in self.extent_percentiles)  # fmt: skip
         return lo, hi
+
+    def extent(self) -> tuple[np.ndarray, np.ndarray]:
+        """The extent the relations compare: the union of the views' extents, less one outlier a side.
+
+        Seen four times or more, each side of the box is the second most
+        extreme of the views' (a single view whose mask bled onto the object
+        above or beside, a detector's blob, moves it no more); seen fewer
+        times, the plain union ``lo``/``hi``.
+        """
+        if len(self.view_lo) < 4:
+            return self.lo, self.hi
+        lo = np.sort(np.stack(self.view_lo), axis=0)[1]
+        hi = np.sort(np.stack(self.view_hi), axis=0)[-2]
+        return np.minimum(lo, hi), np.maximum(lo, hi)
 
     @property
     def centre(self) -> np.ndarray:
@@ -338,6 +368,14 @@ def _rivals(lo_a, hi_a, lo_b, hi_b, same_label: bool, min_overlap: float, min_ar
     area_a, area_b = size_a[0] * size_a[1], size_b[0] * size_b[1]
     xy_share = side[0] * side[1] / min(area_a, area_b)
     return bool(z_share >= min_overlap and xy_share >= min_overlap and min(area_a, area_b) / max(area_a, area_b) >= min_area_ratio)
+
+
+def _weighted_percentile(values: np.ndarray, weights: np.ndarray, q: float) -> float:
+    """The ``q``-th percentile of ``values`` counted with ``weights`` (the lowest value whose share reaches ``q``)."""
+    order = np.argsort(values, kind="stable")
+    cum = np.cumsum(weights[order])
+    k = int(np.searchsorted(cum, q / 100.0 * cum[-1], side="left"))
+    return float(values[order][min(k, len(order) - 1)])
 
 
 def _boxes_touch(a: tuple[float, ...], b: tuple[float, ...], gap: float = 1.0) -> bool:
@@ -622,7 +660,8 @@ class GlobalSceneGraph:
                               node.thumbnail, node.lo.copy(), node.hi.copy(), node.observations, Counter(node.instances),
                               None if node.voxels is None else node.voxels.copy(), self.voxel_cell,
                               self.extent_percentiles, set(node.groups),
-                              None if node.counts is None else node.counts.copy())  # fmt: skip
+                              None if node.counts is None else node.counts.copy(), set(),
+                              list(node.view_lo), list(node.view_hi))  # fmt: skip
             self.nodes[key] = copy
             self._index.put(key, *copy.core())
             return key
@@ -682,6 +721,8 @@ class GlobalSceneGraph:
         keep.instances.update(gone.instances)
         keep.groups |= gone.groups
         keep.seen_in |= gone.seen_in
+        keep.view_lo.extend(gone.view_lo)
+        keep.view_hi.extend(gone.view_hi)
         self._index.put(keep.key, *keep.core())
         if drop:
             self._index.drop(gone.key)
@@ -707,6 +748,8 @@ class GlobalSceneGraph:
         )  # fmt: skip
         if node.voxels is not None:
             node.counts = np.ones(len(node.voxels), np.int64)
+        node.view_lo.append(obj.lo.copy())
+        node.view_hi.append(obj.hi.copy())
         if obj.instance is not None:
             node.instances[obj.instance] += 1
         self.nodes[key] = node
@@ -736,6 +779,12 @@ class GlobalSceneGraph:
         node.hist = node.hist + obj.hist
         node.lo = np.minimum(node.lo, obj.lo)
         node.hi = np.maximum(node.hi, obj.hi)
+        if observations:
+            node.view_lo.append(np.asarray(obj.lo, dtype=np.float64).copy())
+            node.view_hi.append(np.asarray(obj.hi, dtype=np.float64).copy())
+        elif node.view_lo:  # a piece of a split mask widens the view it belongs to, the latest
+            node.view_lo[-1] = np.minimum(node.view_lo[-1], obj.lo)
+            node.view_hi[-1] = np.maximum(node.view_hi[-1], obj.hi)
         cells = getattr(obj, "voxels", None)
         node.voxels, node.counts = _union_cells(node.voxels, node.counts, cells, None if cells is None else np.ones(len(cells), np.int64))
         node.observations += observations

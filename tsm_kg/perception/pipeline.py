@@ -112,6 +112,10 @@ class PerceptionParams:
         (:meth:`~tsm_kg.perception.global_graph.GlobalSceneGraph.resolve_overlaps`).
     min_observations
         Nodes seen in fewer frames are left out of the result.
+    floor_completion
+        A piece standing on no other whose lowest seen point is at most this
+        many metres above the room's floor reports the height of its whole
+        body, floor to seen top (0 turns it off; see :func:`compose`).
     geometric_relations, geometric_votes, support_tol, min_overlap, xy_tol, clearance,
     in_fraction, next_to_gap, next_to_same_support
         Geometric relations (:mod:`tsm_kg.perception.relations`): on/off, the
@@ -158,6 +162,7 @@ class PerceptionParams:
     rival_overlap: float = 0.5
     rival_area_ratio: float = 0.25
     min_observations: int = 1
+    floor_completion: float = 0.6
     geometric_relations: bool = True
     geometric_votes: int = 1
     support_tol: float = _REL.support_tol
@@ -357,8 +362,12 @@ class RoomResult:
 
 
 def compose(nodes: GlobalSceneGraph, learned: Iterable[tuple[int, str, int, float]], params: PerceptionParams,
-            room_id: str) -> tuple[SceneGraph, dict[int, str]]:  # fmt: skip
-    """The scene graph of ``nodes``: objects ``<room_id>_obj_<n>``, learned relations voted with geometric ones."""
+            room_id: str, *, floor: float | None = None) -> tuple[SceneGraph, dict[int, str]]:  # fmt: skip
+    """The scene graph of ``nodes``: objects ``<room_id>_obj_<n>``, learned relations voted with geometric ones.
+
+    Floor-standing pieces report their whole height (:func:`_stand_on_the_floor`,
+    ``params.floor_completion``), with the floor at height ``floor`` (None: estimated).
+    """
     objects, ids = nodes.scene_objects(room_id, min_observations=params.min_observations)
     named = []
     for s, pred, o, score in learned:
@@ -367,10 +376,47 @@ def compose(nodes: GlobalSceneGraph, learned: Iterable[tuple[int, str, int, floa
             named.append((ids[s], pred, ids[o], score))
     geometric = []
     if params.geometric_relations:
-        boxes = [ObjectBox(ids[k], tuple(nodes.nodes[k].lo), tuple(nodes.nodes[k].hi)) for k in ids]
+        boxes = [ObjectBox(ids[k], *(tuple(float(v) for v in e) for e in nodes.nodes[k].extent())) for k in ids]
         geometric = geometric_relations(boxes, params.relation_params())
     relations = combine_relations(named, geometric, geometric_votes=params.geometric_votes)
+    if params.floor_completion > 0:
+        objects = _stand_on_the_floor(objects, relations, nodes, ids, params.floor_completion, floor)
     return SceneGraph(tuple(objects), tuple(relations)), ids
+
+
+def _stand_on_the_floor(objects, relations, nodes: GlobalSceneGraph, ids: Mapping[int, str], reach: float,
+                        floor: float | None):  # fmt: skip
+    """Reported positions of floor-standing pieces, their hidden lower part completed down to the floor.
+
+    A chair seen over a table, a table seen from above: the cells seen are the
+    upper part, and their middle lies half a hidden height too high. A piece
+    that stands on no other (no ``on``, ``in`` or ``above`` relation as its
+    subject) stands on the floor; when its lowest seen point is at most
+    ``reach`` metres above the room's floor (the lowest seen point of any
+    object, 0 in the map frame's usual terms), its reported height becomes
+    the middle between the floor and its seen top. Pieces hung higher (a
+    picture, a wall cabinet) are out of reach and keep what was seen.
+
+    ``floor`` is the floor's height: 0 in the map frame (a ROS map lies on the
+    floor, z up); in a recording's own frame, whose height is arbitrary, the
+    lowest seen point of the room's objects (at least three of them).
+    """
+    from tsm_kg.model import SceneObject
+
+    extents = {oid: nodes.nodes[key].surface_extent() for key, oid in ids.items()}
+    if floor is None:
+        if len(extents) < 3:
+            return objects
+        floor = min(float(lo[2]) for lo, _ in extents.values())
+    supported = {r.subject for r in relations if r.predicate in ("on", "in", "above")}
+    out = []
+    for o in objects:
+        lo, hi = extents[o.id]
+        if o.id not in supported and float(lo[2]) - floor <= reach and float(hi[2]) > floor:
+            o = SceneObject(o.id, o.label, (o.position[0], o.position[1], (floor + float(hi[2])) / 2), o.sigma, o.labels,
+                            o.points)  # fmt: skip
+        out.append(o)
+    return out
 
 
 class _Counters:
@@ -540,7 +586,7 @@ class RoomGraphBuilder:
         # rivals are folded after the support test: two unsupported blobs on one spot must not add up to support
         folded = g.resolve_overlaps(p.rival_overlap, p.rival_area_ratio)
         t = self._tick("support", t)
-        graph, ids = compose(g, self._learned, p, self.room_id)
+        graph, ids = compose(g, self._learned, p, self.room_id, floor=0.0 if self.seq2out is not None else None)
         self._tick("relations", t)
         stats = dict(stats or {})
         abir: dict[str, Any] = {"mode": p.abir_mode if p.use_abir else "off", "rejected": n.blurry}

@@ -153,7 +153,8 @@ def assign_objects(results: Mapping[str, Any], regions: RoomRegions, *, make_gra
         moved_out[source][target] += 1
         moved_in[target] += 1
     for room_id, res in out.items():
-        graph, ids = compose(res.nodes, res.learned, res.params, room_id)
+        graph, ids = compose(res.nodes, res.learned, res.params, room_id,
+                             floor=0.0 if res.report.frame == CoordinateFrame.MAP else None)
         res.graph, res.ids = graph, ids
         res.report = replace(res.report, objects=len(graph.objects), relations=len(graph.relations))
         res.regions = {
