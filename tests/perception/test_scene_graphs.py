@@ -571,3 +571,70 @@ def test_reported_position_is_the_middle_of_the_seen_cells():
     assert tuple(node.mean) == pytest.approx((0.5, 0.01, 0.01))  # eq. 20's pooled mean: unchanged meaning
     again = g.merge([view(0.25)])  # cells already seen add nothing: the record stays bounded
     assert again == {0: 0} and len(g.nodes[0].voxels) == 20
+
+
+# --------------------------------------------------------------------------- a noisy detector, rule by rule
+
+
+class Noisy:
+    """``scannet-labels`` with one of a real detector's habits (ids renamed every frame, a blob, confusion)."""
+
+    name = "noisy"
+
+    def __init__(self, habit, seed=0):
+        self.inner = get_detector("scannet-labels", label_names=LABELS)
+        self.habit = habit
+        self.rng = np.random.default_rng(seed)
+        self.calls = 0
+
+    def detect(self, frame):
+        out = self.inner.detect(frame)
+        dets = list(out.detections)
+        self.calls += 1
+        if self.habit == "permute":
+            dets = [Detection(d.box, d.labels, d.mask, int(self.rng.integers(1, 60000))) for d in dets]
+        elif self.habit == "blob" and self.calls == 2:
+            H, W = frame.color.shape[:2]
+            mask = np.zeros((H, W), bool)
+            mask[5:20, 5:25] = True  # a patch of floor and background, called a chair
+            dets.append(Detection((5.0, 5.0, 25.0, 20.0), (("chair", 1.0),), mask, None))
+        elif self.habit == "confuse" and self.calls % 10 in (3, 6, 9):  # 30% of the frames
+            dets = [Detection(d.box, (("cup", 1.0),) if d.label == "table" else d.labels, d.mask, d.instance)
+                    for d in dets]  # fmt: skip
+        return FrameDetections(out.frame_index, tuple(dets))
+
+
+def _labels(result):
+    return sorted(o.label for o in result.graph.objects)
+
+
+def test_instance_ids_renamed_every_frame_give_no_duplicates(room_frames):
+    clean = build_room_graph(Sequence(room_frames), progress=False, word_similarity=cheap_words)
+    renamed = build_room_graph(Sequence(room_frames), PerceptionParams(), Noisy("permute"), progress=False,
+                               word_similarity=cheap_words)  # fmt: skip
+    assert _labels(renamed) == _labels(clean) == ["chair", "cup", "table"]
+    assert [o.position for o in renamed.graph.objects] == [o.position for o in clean.graph.objects]
+
+
+def test_a_spurious_blob_seen_once_is_dropped(room_frames):
+    result = build_room_graph(Sequence(room_frames), PerceptionParams(), Noisy("blob"), progress=False,
+                              word_similarity=cheap_words)  # fmt: skip
+    assert _labels(result) == ["chair", "cup", "table"]
+    assert result.report.unsupported >= 1 and result.report.objects_before_merge > 3
+
+
+def test_class_confusion_in_30_percent_of_frames_keeps_the_majority_label(room_frames):
+    result = build_room_graph(Sequence(room_frames), PerceptionParams(), Noisy("confuse"), progress=False,
+                              word_similarity=cheap_words)  # fmt: skip
+    assert _labels(result) == ["chair", "cup", "table"]
+    table = next(o for o in result.graph.objects if o.label == "table")
+    assert table.position[0] == pytest.approx(2.05, abs=0.3)
+
+
+def test_support_rule_by_hand():
+    from tsm_kg.perception.support import supported
+
+    assert not supported(1, 1, 1)  # seen once: never
+    assert supported(2, 1, 3) and not supported(2, 2, 6)  # 2/3 of the frames that look there; 2/6 is too few
+    assert supported(3, 3, 12) and not supported(3, 3, 12, min_groups=4)  # three keyframe groups
+    assert supported(5, 1, 4)  # seen in more frames than counted as covering: share 1
