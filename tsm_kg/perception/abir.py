@@ -45,7 +45,7 @@ does not scale with resolution, texture or exposure:
   deviation (scaled by 1.4826, a standard deviation for normal data) of
   ``s`` over the last ``window`` frames judged sharp;
 - a frame is blurry when ``s < m - max(k * MAD, floor)`` *and* it still
-  has structure: ``ln(G + 1) >= median ln(G + 1) - gate`` and ``G >= 1``.
+  has structure: ``ln(G + 1) >= median ln(G + 1) - gate`` and ``G >= 0.05``.
   A frame of a bare wall has almost no gradient at all, so nothing says it
   is blurred: it is kept (the low-texture case the paper worries about);
 - the first ``warmup`` frames are kept while the statistics fill; after
@@ -215,7 +215,9 @@ def gradient_energy(image: np.ndarray) -> float:
     return total / 64.0
 
 
-_LOG2 = math.log(2.0)  # ln(G + 1) for G = 1: less gradient energy than one grey level squared is no structure
+#: ln(G + 1) below which a frame has no structure to judge: G = 0.05 grey levels squared, a frame without a single
+#: edge (a blurred textured frame at 1296x968 still has G of 0.2-1, so the bar must sit well below that)
+_NO_STRUCTURE = math.log(1.05)
 
 _DIRECTIONS = {
     "0": (np.array([[1, -2, 1]], np.float32), np.array([[-1, 0, 1]], np.float32)),
@@ -330,7 +332,7 @@ class AdaptiveAbir:
         mad = 1.4826 * float(np.median(np.abs(hist - med)))
         threshold = med - max(p.k * mad, p.floor)
         # a frame with (almost) no gradient anywhere holds no evidence of blur: a bare wall stays
-        structured = log_g >= max(float(np.median(np.fromiter(self._g, float))) - p.gate, _LOG2)
+        structured = log_g >= max(float(np.median(np.fromiter(self._g, float))) - p.gate, _NO_STRUCTURE)
         sharp = s >= threshold or not structured
         if sharp:
             self._run.clear()
