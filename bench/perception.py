@@ -28,6 +28,7 @@ Whole-pipeline and merge timings (engineer F2) hook in at
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import tempfile
@@ -174,9 +175,11 @@ def front_end_figures(seq_dir: Path, repeats: int = 3) -> dict[str, float]:
 
 
 def make_labelled_frames(root: Path, n_frames: int = 200, seed: int = 0, distinct: int = 50,
-                         room: str = "room_2") -> Path:  # fmt: skip
+                         room: str = "room_2", color_size: tuple[int, int] = COLOR_SIZE,
+                         depth_size: tuple[int, int] = DEPTH_SIZE, name: str = "labelled") -> Path:  # fmt: skip
     """Like :func:`make_scannet_frames`, with ``label-filt``/``instance-filt`` and ``labels.tsv`` (for
     ``scannet-labels``), of the demo house's dining room (12 pieces: a table ringed by six chairs)."""
+    COLOR_SIZE, DEPTH_SIZE = color_size, depth_size  # noqa: N806 - the module's sizes, overridden
     import cv2
 
     from tsm_kg.sim.layouts import demo_house
@@ -189,7 +192,7 @@ def make_labelled_frames(root: Path, n_frames: int = 200, seed: int = 0, distinc
     Kc_small, Kd_small = _intrinsics_for(small_c), _intrinsics_for(small_d)
     Kc, Kd = scale_intrinsics(Kc_small, 2.0, 2.0), scale_intrinsics(Kd_small, 2.0, 2.0)
     cc, cd = Caster(Kc_small, small_c), Caster(Kd_small, small_d)
-    out = root / "labelled"
+    out = root / name
     views = []
     near = cv2.INTER_NEAREST
     for pose in poses:
@@ -211,7 +214,7 @@ def whole_pipeline(seq_dir: Path, report: dict | None = None) -> int:
     """The per-room pipeline with ``scannet-labels`` over a sequence; returns the frames read."""
     from tsm_kg.perception.pipeline import build_room_graph
 
-    graph, rep = build_room_graph(ScanNetSequence(seq_dir), progress=False, room_id="room_2")
+    rep = build_room_graph(ScanNetSequence(seq_dir, lazy_labels=True), progress=False, room_id="room_2").report.as_dict()
     if report is not None:
         report.clear()
         report.update(rep)
@@ -276,6 +279,44 @@ def merge_timings(sizes=(100, 1_000, 10_000), frames: int = 50, per_frame: int =
     return out
 
 
+def speed_figures(root: Path, n_frames: int = 200, repeats: int = 3, size: tuple[int, int] = (640, 480)) -> dict:
+    """The per-room pipeline with ``scannet-labels`` on ``size`` frames against decode-only, in one run (issue 10).
+
+    ``decode only`` reads what the pipeline reads for every frame: pose,
+    colour JPEG and depth PNG (label images are decoded only for the frames
+    KGE keeps, by the detector). Passes take turns, best of ``repeats``.
+    """
+    from tsm_kg.perception.global_graph import word_vector_similarity
+
+    name = f"labelled_{size[0]}x{size[1]}"
+    seq = root / name
+    if not (seq / "color").is_dir():
+        t0 = time.perf_counter()
+        make_labelled_frames(root, n_frames, color_size=size, depth_size=size, name=name)
+        print(f"generated {n_frames} labelled {size[0]}x{size[1]} frames in {time.perf_counter() - t0:.1f} s")
+    words = word_vector_similarity()
+    words("chair", "table")
+    whole_pipeline(seq)  # warm the page cache and the word cache
+    report: dict = {}
+    best = {"decode": float("inf"), "pipeline": float("inf")}
+    cpu = {}
+    for _ in range(repeats):
+        for key, fn in (("decode", lambda: sum(1 for _ in ScanNetSequence(seq, lazy_labels=True))),
+                        ("pipeline", lambda: whole_pipeline(seq, report))):  # fmt: skip
+            wall, n = _best_of(1, fn)
+            if wall < best[key]:
+                best[key], cpu[key] = wall, _last_cpu[0]
+    load = os.getloadavg()
+    return {
+        "frames": n, "size": f"{size[0]}x{size[1]}",
+        "decode_fps": n / best["decode"], "pipeline_fps": n / best["pipeline"],
+        "ratio": best["decode"] / best["pipeline"],
+        "decode_cpu_ms": 1000 * cpu["decode"] / n, "pipeline_cpu_ms": 1000 * cpu["pipeline"] / n,
+        "processed": report["keyframes"] + report["anchor_frames"], "objects": report["objects"],
+        "load": load,
+    }
+
+
 def pipeline_figures(seq_dir: Path, repeats: int = 3) -> dict[str, float]:
     """Whole per-room pipeline (``scannet-labels``) frames/s and same-node merge time per frame by map size.
 
@@ -337,8 +378,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="passes per figure; the best counts (3)")
     parser.add_argument("--keep", type=Path, help="generate into (or reuse) this folder instead of a temporary one")
     parser.add_argument("--front-end-only", action="store_true", help="skip the whole-pipeline and merge figures")
+    parser.add_argument("--speed-only", action="store_true",
+                        help="only the per-room pipeline on 640x480 frames against decode-only (issue 10's aim)")
     args = parser.parse_args(argv)
     tmp = None
+    if args.speed_only:
+        root = args.keep or Path(tempfile.mkdtemp(prefix="tsm-bench-perception-"))
+        root.mkdir(parents=True, exist_ok=True)
+        try:
+            f = speed_figures(root, args.frames, args.repeats)
+        finally:
+            if args.keep is None:
+                shutil.rmtree(root, ignore_errors=True)
+        print(f"per-room pipeline, scannet-labels, {f['frames']} frames of {f['size']} (best of {args.repeats}), "
+              f"load average {f['load'][0]:.1f} {f['load'][1]:.1f} {f['load'][2]:.1f}:")
+        print(f"  decode only (pose, colour, depth)  {f['decode_fps']:6.1f} frames/s   cpu {f['decode_cpu_ms']:5.1f} ms/frame")
+        print(f"  whole pipeline                     {f['pipeline_fps']:6.1f} frames/s   cpu {f['pipeline_cpu_ms']:5.1f} ms/frame"
+              f"   ratio {f['ratio']:.2f} of decode-only (aim: 15 frames/s)")
+        print(f"  {f['processed']} frames went through detection; {f['objects']} objects")
+        return 0
     if args.keep is not None:
         root = args.keep
         seq_dir = root / "scene"

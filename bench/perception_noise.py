@@ -72,11 +72,14 @@ def noisy(base: Path, kind: str, house, fps: float) -> dict[str, Path]:
     noise = DetectionNoise.none() if kind == "none" else DetectionNoise() if kind == "all" else DetectionNoise.only(kind)
     out = base / f"noisy_{kind}"
     stamp = out / "done.txt"
-    if not stamp.is_file():
+    # remade when the model or any input it copies changed (the inputs' own cache keys)
+    made_from = f"{noise!r} {(base / 'explore' / 'explore_key.txt').read_text().strip()}\n"
+    made_from += "".join((base / "scans" / r.id / "render_key.txt").read_text() for r in house.rooms)
+    if not stamp.is_file() or stamp.read_text() != made_from:
         for k, room in enumerate(house.rooms):
             add_detection_noise(base / "scans" / room.id, out / "scans" / room.id, noise, seed=5 + k)
         noisy_exploration(base / "explore", out / "explore", noise, seed=5)
-        stamp.write_text(repr(noise) + "\n")
+        stamp.write_text(made_from)
     topo = (base / "topology.yaml").resolve()
     rooms = "".join(f"  {r.id}: {(out / 'scans' / r.id).resolve()}\n" for r in house.rooms)
     (out / "rooms.yaml").write_text(f"name: {house.name}\ntopology: {topo}\nrooms:\n{rooms}detector: scannet-labels\n")
@@ -127,7 +130,7 @@ def main(argv=None) -> int:
         for kind in kinds:
             configs = noisy(base, kind, house, args.fps)
             for mode in args.modes.split(","):
-                r = score(configs[mode], base / f"noisy_{kind}" / f"out_{mode}", base, mode, args.jobs)
+                r = score(configs[mode], base / f"noisy_{kind}" / f"out_{mode}_fps{args.fps:g}", base, mode, args.jobs)
                 f = lambda v: "  n/a" if v is None else f"{v:.3f}"  # noqa: E731
                 print(f"{style:<9} {mode:<12} {kind:<9} {f(r['P']):>6} {f(r['R']):>6} {f(r['dup']):>6} {f(r['on_R']):>6} "
                       f"{f(r['median']):>7} {f(r['room_P']):>6} {r['built']:>5} {r['seconds']:>5.0f}", flush=True)
