@@ -43,7 +43,10 @@ def test_demo_builds_checks_and_answers(demo_build):
         "kitchen_1", "dining_room_1", "living_room_1", "corridor_1",
         "outdoor_1", "bedroom_1", "living_room_2", "bedroom_2",
     ]
-    assert "split: 319/319 frames right" in text
+    from tsm_kg.sim.explore import read_explore_truth
+
+    n = read_explore_truth(_cache / "demo_house_explore").n_frames
+    assert n > 500 and f"split: {n}/{n} frames right" in text
     assert "doors: 7/7 matched, rooms right 7/7" in text
     report = json.loads((out / "report.json").read_text())
     assert sorted(report["rooms"]) == sorted(tsm.rooms) and all(r["frame_ranges"] for r in report["rooms"].values())

@@ -87,7 +87,7 @@ class ExploreSettings:
 
     speed: float = 0.4  #: m/s while driving (the config's robot_speed)
     turn_rate: float = 60.0  #: degrees per second while turning on the spot
-    fps: float = 1.5  #: video frames per second
+    fps: float = 3.0  #: video frames per second (3: at the turn rate, 20 degrees a frame, each piece is seen twice)
     log_interval: float = 1.0  #: seconds between logged positions (the config's log_interval)
     size: tuple[int, int] = (128, 96)  #: colour resolution (W, H); depth is half of it
     eye: float = 1.3  #: camera height, m
