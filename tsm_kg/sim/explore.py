@@ -622,7 +622,7 @@ def write_demo_configs(
     cache: str | os.PathLike[str] | None = None,
     *,
     settings: ExploreSettings | None = None,
-    n_frames: int = 48,
+    n_frames: int = 72,
     size: tuple[int, int] = (160, 120),
     topology: str = "topology.yaml",
     detector: str = "scannet-labels",
