@@ -370,6 +370,12 @@ def _rivals(lo_a, hi_a, lo_b, hi_b, same_label: bool, min_overlap: float, min_ar
     return bool(z_share >= min_overlap and xy_share >= min_overlap and min(area_a, area_b) / max(area_a, area_b) >= min_area_ratio)
 
 
+def _hue_saturation(hist: np.ndarray) -> np.ndarray:
+    """An HSV histogram (eq. 21, ``(h * c + s) * c + v``) summed over value: the hue-saturation histogram."""
+    c = round(len(hist) ** (1 / 3))
+    return hist.reshape(c, c, -1).sum(axis=2).reshape(-1) if c**3 == len(hist) else hist
+
+
 def _weighted_percentile(values: np.ndarray, weights: np.ndarray, q: float) -> float:
     """The ``q``-th percentile of ``values`` counted with ``weights`` (the lowest value whose share reaches ``q``)."""
     order = np.argsort(values, kind="stable")
@@ -504,10 +510,19 @@ class GlobalSceneGraph:
             self.word_similarity = word_vector_similarity()
         return self.word_similarity(a, b)
 
-    def similarity(self, node: GlobalNode, obj: LocalObject) -> tuple[float, float, float, float]:
-        """``(s_label, s_color, s_position, s_total)`` of eqs. 22-28 for one node and one object."""
+    def similarity(self, node: GlobalNode, obj: LocalObject, *, any_exposure: bool = False) -> tuple[float, float, float, float]:
+        """``(s_label, s_color, s_position, s_total)`` of eqs. 22-28 for one node and one object.
+
+        With ``any_exposure`` the histograms are compared over hue and
+        saturation only (eq. 26 on the histograms summed over value): a node
+        that another room's recording built was seen under that camera's
+        exposure, which shifts every value bin.
+        """
         s_label = label_similarity(node.top_labels(self.top_k), obj.labels, self._words)
-        s_color = color_similarity(node.hist, obj.hist)
+        if any_exposure:
+            s_color = color_similarity(_hue_saturation(node.hist), _hue_saturation(obj.hist))
+        else:
+            s_color = color_similarity(node.hist, obj.hist)
         s_pos = position_similarity(node.mean, np.maximum(node.sigma, self.sigma_min), obj.mean)
         w_l, w_c, w_p = self.weights
         return s_label, s_color, s_pos, w_l * s_label + w_c * s_color + w_p * s_pos  # eq. 28
@@ -640,8 +655,10 @@ class GlobalSceneGraph:
     def absorb(self, node: GlobalNode) -> int:
         """Take a node built elsewhere (another room's graph): join the node it is the same as, else add it.
 
-        The same gates and threshold decide as for an incoming object; the
-        best passing node takes it. Returns the key it lives under here.
+        The same gates and threshold decide as for an incoming object, colour
+        compared over hue and saturation (another camera position, another
+        exposure); the best passing node takes it. Returns the key it lives
+        under here.
         """
         view = _NodeView(node, self.top_k)
         best = None
@@ -649,7 +666,7 @@ class GlobalSceneGraph:
             if not self.compatible(other.top_labels(self.top_k), view.labels):
                 continue
             self.comparisons += 1
-            total = self.similarity(other, view)[3]
+            total = self.similarity(other, view, any_exposure=True)[3]
             if total > self.threshold and (best is None or total > best[0]):
                 best = (total, other)
         if best is None:
