@@ -23,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _priors(args: argparse.Namespace) -> int:
     from tsm_kg.io.atomic import check_output
-    from tsm_kg.perception.sdr import build_prior_from_vg, save_prior
+    from tsm_kg.perception.prior import build_prior_from_vg, save_prior
 
     check_output(args.output, "file")
     prior = build_prior_from_vg(args.vg, min_count=args.min_count)
