@@ -33,7 +33,8 @@ from __future__ import annotations
 
 from tsm_kg.model._common import ID_PATTERN, FrozenMap, Point2, Point3, check_id
 from tsm_kg.model.frame import CoordinateFrame
-from tsm_kg.model.scene import EMPTY_SCENE_GRAPH, PREDICATE_PATTERN, Relation, SceneGraph, SceneObject
+from tsm_kg.model.scene import (EMPTY_SCENE_GRAPH, PREDICATE_PATTERN, ObjectStatus, Relation, SceneGraph, SceneObject,
+                                Sighting)
 from tsm_kg.model.topo import Behavior, Door, Edge, Node, Room, Route, TopoMap, category_of
 from tsm_kg.model.tsm import TSM
 
@@ -47,6 +48,7 @@ __all__ = [
     "Edge",
     "FrozenMap",
     "Node",
+    "ObjectStatus",
     "Point2",
     "Point3",
     "Relation",
@@ -54,6 +56,7 @@ __all__ = [
     "Route",
     "SceneGraph",
     "SceneObject",
+    "Sighting",
     "TSM",
     "TopoMap",
     "category_of",
