@@ -2,6 +2,8 @@
 
 - ``make_flat`` / ``flat`` / ``flat_store``: one small, rich, hand-made TSM (two rooms, one door, objects
   with relations, unicode labels) for the RDF, store, API, command-line and server tests.
+- ``make_living_flat`` / ``living_flat``: the same TSM after an update (FORMATS.md 10): a cup that moved
+  between rooms, a kept bed, an absent lamp, a new lamp, and objects that stay untimed.
 - ``small_house`` / ``small_inputs`` / ``kit``: a furnished house of three rooms in a row, rendered once per
   session at low resolution, with its build configurations (build, split and simulator tests)::
 
@@ -26,7 +28,7 @@ from __future__ import annotations
 import pytest
 from pathlib import Path
 from types import SimpleNamespace
-from tsm_kg.model import TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, TopoMap
+from tsm_kg.model import TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, Sighting, TopoMap
 from tsm_kg.sim.explore import ExploreSettings, explore_cached
 from tsm_kg.sim.house import Furniture, House, HouseDoor, HouseRoom, Rect
 from tsm_kg.sim.render import render_house
@@ -101,6 +103,42 @@ def make_flat() -> TSM:
 @pytest.fixture
 def flat() -> TSM:
     return make_flat()
+
+
+#: The two recordings of ``make_living_flat``: 2024-12-15 22:00:00 UTC and a day and a fraction later.
+T1, T2 = 1734300000.0, 1734386400.0 + 0.1 + 0.2
+
+
+def make_living_flat() -> TSM:
+    """``make_flat`` after a second recording: every kind of history FORMATS.md 10 allows.
+
+    obj_2 (cup) was in the bedroom at T1 and is on the kitchen table at T2 (moved, listed in the kitchen);
+    obj_9 (bed) was seen at both times (present); obj_10 (lamp) was seen at T1 and its place was empty at
+    T2 (absent); obj_8 (lamp) is new at T2; obj_11 was seen once at T1 and not looked at since; the other
+    objects carry no time fields at all.
+    """
+    from dataclasses import replace
+
+    tsm = make_flat()
+    rooms = dict(tsm.rooms)
+
+    def timed(room_id, oid, **kw):
+        sg = rooms[room_id].scene_graph
+        objects = tuple(replace(o, **kw) if o.id == oid else o for o in sg.objects)
+        rooms[room_id] = replace(rooms[room_id], scene_graph=SceneGraph(objects, sg.relations))
+
+    timed("room_1", "obj_2", status="moved", sightings=(
+        Sighting(T1, "room_3", (5.2, 6.1, 0.62)), Sighting(T2, "room_1", (1.1, 2.0, 0.8))))
+    timed("room_3", "obj_9", sightings=(Sighting(T1, "room_3", (5.0, 6.0, 0.3)), Sighting(T2, "room_3", (5.0, 6.0, 0.3))))
+    timed("room_3", "obj_10", status="absent", sightings=(Sighting(T1, "room_3", (4.0, 6.0, 0.5)),))
+    timed("room_2", "obj_8", sightings=(Sighting(T2, "room_2", (5.0, 2.5, 0.9)),))
+    timed("room_3", "obj_11", first_seen=T1 - 3600.0, last_seen=T1, sightings=(Sighting(T1, "room_3", (5.0, 6.9, 1.5)),))
+    return replace(tsm, topo=TopoMap(rooms, dict(tsm.doors), tsm.edges))
+
+
+@pytest.fixture
+def living_flat() -> TSM:
+    return make_living_flat()
 
 
 @pytest.fixture(scope="module")

@@ -107,3 +107,55 @@ def test_model_checks():
     assert category_of("living_room_2") == "living_room"
     assert category_of("outdoor") == "outdoor"
     assert Behavior.CR.verb == "cross"
+
+
+# --------------------------------------------------------------------------- FORMATS.md 10: a map that lives
+
+
+def test_living_map_round_trips_exactly(living_flat, flat, tmp_path):
+    path = tmp_path / "tsm.json"
+    tsmjson.write(living_flat, path)
+    back = tsmjson.read(path)
+    assert back == living_flat
+    cup = back.rooms["room_1"].scene_graph.object("obj_2")
+    assert cup.status.value == "moved" and cup.sightings[0].room == "room_3"
+    assert cup.last_seen == 1734386400.0 + 0.1 + 0.2  # repr precision: the float comes back bit for bit
+    # a map without time fields writes exactly as before: no new key anywhere
+    assert "status" not in tsmjson.dumps(flat) and "sighting" not in tsmjson.dumps(flat)
+
+
+def test_living_object_keys_follow_formats_10(living_flat):
+    data = tsmjson.to_dict(living_flat)
+    objects = {o["id"]: o for n in data["nodes"].values() if n["type"] == "room" for o in n["scene_graph"]["objects"]}
+    assert list(objects["obj_2"]) == ["id", "label", "position", "sigma", "labels", "points", "status", "first_seen",
+                                      "last_seen", "sightings"]
+    assert objects["obj_2"]["sightings"] == [
+        {"time": 1734300000.0, "room": "room_3", "position": [5.2, 6.1, 0.62]},
+        {"time": 1734386400.0 + 0.1 + 0.2, "room": "room_1", "position": [1.1, 2.0, 0.8]},
+    ]
+    assert objects["obj_10"]["status"] == "absent" and objects["obj_11"]["first_seen"] == 1734300000.0 - 3600.0
+    assert list(objects["obj_1"]) == ["id", "label", "position", "sigma", "labels", "points"]
+
+
+def _cup(data):
+    return data["nodes"]["room_1"]["scene_graph"]["objects"][1]
+
+
+@pytest.mark.parametrize(("mutate", "match"), [
+    (lambda o: o.__setitem__("status", "lost"), r"objects\[1\]: object obj_2 status 'lost' is not one of"),
+    (lambda o: o.__setitem__("status", 1), r"objects\[1\]\.status: expected a string"),
+    (lambda o: o.__setitem__("first_seen", "monday"), r"objects\[1\]\.first_seen: expected a number"),
+    (lambda o: (o.pop("last_seen"), o.pop("sightings")), r"objects\[1\]: object obj_2 has only one of first_seen and last_seen"),
+    (lambda o: o.__setitem__("sightings", {}), r"objects\[1\]\.sightings: expected a list"),
+    (lambda o: o["sightings"][1].pop("room"), r"objects\[1\]\.sightings\[1\]\.room: missing field"),
+    (lambda o: o["sightings"][0].__setitem__("position", [1, 2]), r"sightings\[0\]\.position: expected 3 numbers"),
+    (lambda o: o["sightings"][0].__setitem__("time", -3), r"sightings\[0\]: sighting time -3.0 is not a time"),
+    (lambda o: o["sightings"].reverse(), r"objects\[1\]: object obj_2 sightings are not in time order"),
+])
+def test_living_reader_names_field(tmp_path, living_flat, mutate, match):
+    data = tsmjson.to_dict(living_flat)
+    mutate(_cup(data))
+    path = tmp_path / "tsm.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(FormatError, match=match):
+        tsmjson.read(path)

@@ -7,6 +7,12 @@ the topology was built on, relative to the file). A room may carry
 ``frame`` (``"map"`` or ``"sequence"``, default ``"map"``) and
 ``label_confidence`` (absent or null for a label a person gave).
 
+A map that lives (FORMATS.md 10, ``tsm-kg update``) adds to each object
+``status``, ``first_seen``, ``last_seen`` and ``sightings`` (a list of
+``{"time", "room", "position"}``). They are written only for an object that
+carries them, and read only where present, so a map without them reads and
+writes exactly as before.
+
 Floats are written with ``repr`` precision, so ``read(write(tsm)) == tsm``.
 Every missing or mistyped field is a :class:`~tsm_kg.errors.FormatError`
 that names the file, the node and the field.
@@ -29,7 +35,8 @@ from typing import Any
 
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_write
-from tsm_kg.model import CoordinateFrame, TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, TopoMap
+from tsm_kg.model import (CoordinateFrame, TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, Sighting,
+                          TopoMap)
 
 # --------------------------------------------------------------------------- writing
 
@@ -75,7 +82,7 @@ def to_dict(tsm: TSM) -> dict[str, Any]:
 
 
 def _object_dict(o: SceneObject) -> dict[str, Any]:
-    return {
+    out = {
         "id": o.id,
         "label": o.label,
         "position": list(o.position),
@@ -83,6 +90,12 @@ def _object_dict(o: SceneObject) -> dict[str, Any]:
         "labels": [[name, score] for name, score in o.labels],
         "points": o.points,
     }
+    if o.timed:
+        out["status"] = o.status.value
+        out["first_seen"] = o.first_seen
+        out["last_seen"] = o.last_seen
+        out["sightings"] = [{"time": s.time, "room": s.room, "position": list(s.position)} for s in o.sightings]
+    return out
 
 
 def dumps(tsm: TSM) -> str:
@@ -244,7 +257,32 @@ def _object(ctx: _Ctx, raw: Any) -> SceneObject:
         sigma=_vec(ctx.at("sigma"), ctx.get(raw, "sigma"), 3),
         labels=tuple(labels),
         points=_int(ctx.at("points"), ctx.get(raw, "points")),
+        **_time_fields(ctx, raw),
     )
+
+
+def _time_fields(ctx: _Ctx, raw: dict[str, Any]) -> dict[str, Any]:
+    """The optional FORMATS.md 10 fields of an object, as keyword arguments of :class:`SceneObject`."""
+    out: dict[str, Any] = {}
+    if "status" in raw:
+        out["status"] = _str(ctx.at("status"), raw["status"])
+    for key in ("first_seen", "last_seen"):
+        if key in raw:
+            out[key] = _num(ctx.at(key), raw[key])
+    if "sightings" in raw:
+        s_ctx = ctx.at("sightings")
+        sightings = []
+        for i, item in enumerate(_list(s_ctx, raw["sightings"])):
+            ictx = s_ctx.at(i)
+            item = _dict(ictx, item)
+            sightings.append(_wrap(
+                ictx, Sighting,
+                time=_num(ictx.at("time"), ictx.get(item, "time")),
+                room=_str(ictx.at("room"), ictx.get(item, "room")),
+                position=_vec(ictx.at("position"), ictx.get(item, "position"), 3),
+            ))
+        out["sightings"] = tuple(sightings)
+    return out
 
 
 def _relation(ctx: _Ctx, raw: Any) -> Relation:
