@@ -254,3 +254,62 @@ def test_text_emission_escapes_every_free_text_field():
     assert [q.triple for q in quads] == emit.triples(tsm)
     assert emit.ntriples(tsm).count(b"\n") == len(quads)
     assert parse.loads(emit.serialize(tsm, "nq"), "nq") == tsm
+
+
+# --------------------------------------------------------------------------- FORMATS.md 10: a map that lives
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_living_map_round_trips_in_every_format(living_flat, fmt):
+    back = parse.loads(emit.serialize(living_flat, fmt), fmt)
+    assert back == living_flat
+    assert back.rooms["room_1"].scene_graph.object("obj_2").sightings == \
+        living_flat.rooms["room_1"].scene_graph.object("obj_2").sightings
+
+
+def test_living_fields_as_sosa_and_prov(living_flat):
+    from pyoxigraph import NamedNode as N
+
+    triples = {(q.subject, q.predicate, q.object) for q in emit.emit(living_flat)}
+    d = "https://w3id.org/tsm-kg/data/flat_7/"
+    sosa, prov, xsd = "http://www.w3.org/ns/sosa/", "http://www.w3.org/ns/prov#", "http://www.w3.org/2001/XMLSchema#"
+    s1 = N(d + "obj_2/sighting/1")
+    expected = {
+        (N(d + "obj_2"), TSM.status, TSM.Moved),
+        (N(d + "obj_10"), TSM.status, TSM.Absent),
+        (N(d + "obj_9"), TSM.status, TSM.Present),
+        (N(d + "obj_11"), TSM.firstSeen, emit.double(1734300000.0 - 3600.0)),
+        (N(d + "obj_2"), TSM.lastSeen, emit.double(1734386400.0 + 0.1 + 0.2)),
+        (N(d + "obj_2"), TSM.hasSighting, s1),
+        (s1, RDF_TYPE, TSM.Sighting),
+        (s1, N(sosa + "hasFeatureOfInterest"), N(d + "obj_2")),
+        (s1, N(sosa + "resultTime"), Literal("2024-12-15T22:00:00Z", datatype=N(xsd + "dateTime"))),
+        (s1, TSM.time, emit.double(1734300000.0)),
+        (s1, TSM.room, N(d + "room_3")),
+        (s1, TSM.z, emit.double(0.62)),
+        (s1, N(prov + "wasDerivedFrom"), N(d + "recording/1734300000")),
+        (N(d + "recording/1734300000"), RDF_TYPE, TSM.Recording),
+        (N("https://w3id.org/tsm-kg/data/flat_7"), N(prov + "wasDerivedFrom"), N(d + "recording/1734386400.3")),
+    }
+    assert expected <= triples
+    # an untimed object gets none of these
+    assert not {(s, p) for s, p, _ in triples if s == N(d + "obj_1") and p in (TSM.status, TSM.firstSeen, TSM.hasSighting)}
+
+
+def test_untimed_map_emits_no_living_term(flat):
+    used = {t.value for q in emit.emit(flat) for t in (q.predicate, q.object) if isinstance(t, NamedNode)}
+    assert not used & {TSM.status.value, TSM.Sighting.value, TSM.Recording.value, TSM.firstSeen.value}
+
+
+def _drop(data, predicate):
+    quads = [q for q in ox_parse(data, format=RdfFormat.N_QUADS) if q.predicate.value != predicate]
+    return b"".join(f"{q} .\n".encode() for q in quads)
+
+
+def test_living_reader_errors_name_resource(living_flat):
+    data = emit.serialize(living_flat, "nq")
+    with pytest.raises(FormatError, match=r"sighting/\d>: missing tsm:time"):
+        parse.loads(_drop(data, TSM.time.value), "nq")
+    bad = data.replace(b"ontology#Moved>", b"ontology#Lost>")
+    with pytest.raises(FormatError, match="tsm:status .* is not tsm:Present, tsm:Moved or tsm:Absent"):
+        parse.loads(bad, "nq")

@@ -270,3 +270,12 @@ def test_a_rule_that_is_not_a_plain_insert_runs_every_round(text, tmp_path):
     r = reason.Rule("odd", tmp_path / "99_odd.ru", text)
     ops = reason._operations(r)
     assert len(ops) == 1 and ops[0].text == text and (ops[0].reads is None or ops[0].writes is None)
+
+
+def test_hermit_finds_a_living_map_consistent(living_flat):
+    need_java()
+    report = hermit_mod.check(living_flat)
+    assert report.consistent, report.message
+    sighting = "https://w3id.org/tsm-kg/data/flat_7/obj_2/sighting/1"
+    assert {"http://www.w3.org/ns/sosa/Observation", "http://www.w3.org/ns/prov#Entity", NS + "Sighting"} <= \
+        set(report.inferred_classes[sighting])

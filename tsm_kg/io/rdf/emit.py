@@ -16,6 +16,15 @@ What is written, per resource (IRIs as in :mod:`tsm_kg.io.rdf.iris`):
   room, ``tsm:x/y/z``, ``tsm:sigmaX/Y/Z``, ``tsm:pointCount``,
   ``tsm:index``, and one ``tsm:LabelHypothesis`` per top-k label
   (``tsm:label``, ``tsm:score``, ``tsm:rank``);
+- a timed object (FORMATS.md 10) also: ``tsm:status`` (``tsm:Present``,
+  ``tsm:Moved``, ``tsm:Absent``), ``tsm:firstSeen``, ``tsm:lastSeen``
+  (seconds) and per sighting a ``tsm:Sighting``, a SOSA observation whose
+  feature of interest is the object (``sosa:hasFeatureOfInterest``, and
+  ``tsm:hasSighting`` back), with ``sosa:resultTime`` (``xsd:dateTime``),
+  ``tsm:time`` (the exact seconds), ``tsm:room``, ``tsm:x/y/z``,
+  ``tsm:index`` and ``prov:wasDerivedFrom`` its ``tsm:Recording``; each
+  recording (``tsm:time``) is listed once, and the map
+  ``prov:wasDerivedFrom`` each;
 - a relation: the direct triple ``subject tsm:on object`` (or the
   property of its predicate name, ``tsm:relatedTo`` when there is none) and
   a reified ``tsm:Relation`` with ``tsm:subject``, ``tsm:object``,
@@ -51,7 +60,9 @@ from pyoxigraph import parse as _ox_parse
 from pyoxigraph import serialize as _ox_serialize
 
 from tsm_kg.io.rdf import formats, iris
-from tsm_kg.io.rdf.vocab import BEHAVIORS, PREFIXES, RDF_TYPE, RDFS_LABEL, TSM, XSD_DOUBLE, property_for, room_class
+from tsm_kg.io.rdf.vocab import (BEHAVIORS, PREFIXES, PROV_WAS_DERIVED_FROM, RDF_TYPE, RDFS_LABEL,
+                                  SOSA_HAS_FEATURE_OF_INTEREST, SOSA_RESULT_TIME, STATUSES, TSM, XSD_DATETIME,
+                                  XSD_DOUBLE, property_for, room_class)
 from tsm_kg.model import TSM as TsmModel
 from tsm_kg.model import Door, Room, SceneObject
 
@@ -129,7 +140,13 @@ _T = {local: str(TSM[local]) for local in (
     "frame", "labelConfidence", "index", "relatedTo", "Relation", "subject", "object", "predicateName", "score",
     "room", "SceneObject", "locatedIn", "sigmaX", "sigmaY", "sigmaZ", "pointCount", "hasLabelHypothesis",
     "LabelHypothesis", "rank", "Door", "jambA", "jambB", "Point", "firstRoom", "secondRoom", "hasDoorPoint",
-    "DoorPoint", "pointLabel", "NavigationEdge", "source", "target", "behavior", "distance")}
+    "DoorPoint", "pointLabel", "NavigationEdge", "source", "target", "behavior", "distance", "status", "firstSeen",
+    "lastSeen", "hasSighting", "Sighting", "time", "Recording")}
+_STATUS = {value: str(TSM[local]) for value, local in STATUSES.items()}
+_FOI = str(SOSA_HAS_FEATURE_OF_INTEREST)
+_RESULT_TIME = str(SOSA_RESULT_TIME)
+_DERIVED = str(PROV_WAS_DERIVED_FROM)
+_DATETIME_TAIL = f'"^^{XSD_DATETIME}'
 _TYPE = str(RDF_TYPE)
 _RDFS_LABEL = str(RDFS_LABEL)
 _DOUBLE_TAIL = f'"^^{XSD_DOUBLE}'
@@ -147,6 +164,23 @@ def _dbl(value: float) -> str:
 
 def _int(value: int) -> str:
     return f'"{int(value)}{_INTEGER_TAIL}'
+
+
+def date_time(seconds: float) -> str:
+    """Seconds since 1970 as an ``xsd:dateTime`` lexical form in UTC, to the millisecond.
+
+    Milliseconds, no trailing zeros: HermiT rejects longer fractions
+    (``tsm:time`` keeps the exact seconds).
+
+    >>> date_time(1734300000.0), date_time(0.25), date_time(0.0004)
+    ('2024-12-15T22:00:00Z', '1970-01-01T00:00:00.25Z', '1970-01-01T00:00:00Z')
+    """
+    from datetime import datetime, timedelta
+
+    whole, ms = divmod(round(seconds * 1000), 1000)
+    when = datetime(1970, 1, 1) + timedelta(seconds=whole)
+    fraction = f".{ms:03d}".rstrip("0") if ms else ""
+    return when.strftime("%Y-%m-%dT%H:%M:%S") + fraction + "Z"
 
 
 @lru_cache(maxsize=4096)
@@ -187,6 +221,7 @@ def _lines(tsm: TsmModel) -> Iterator[str]:
         yield f"{m} {T['hasDoor']} {d}"
         yield from _door(name, prefix, d, door, i)
     seen: Counter[tuple[str, str, str, str]] = Counter()
+    times: set[float] = set()
     for i, edge in enumerate(tsm.edges):
         key = (edge.source, edge.behavior.value, edge.target, edge.room)
         seen[key] += 1
@@ -199,6 +234,14 @@ def _lines(tsm: TsmModel) -> Iterator[str]:
         yield f"{e} {T['distance']} {_dbl(edge.distance)}"
         yield f"{e} {T['room']} {prefix}{edge.room}>"
         yield f"{e} {T['index']} {_int(i)}"
+    for room in tsm.rooms.values():
+        for obj in room.scene_graph.objects:
+            times.update(s.time for s in obj.sightings)
+    for t in sorted(times):
+        rec = str(iris.recording_iri(name, t))
+        yield f"{m} {_DERIVED} {rec}"
+        yield f"{rec} {_TYPE} {T['Recording']}"
+        yield f"{rec} {T['time']} {_dbl(t)}"
 
 
 def _room(prefix: str, r: str, room: Room, index: int) -> Iterator[str]:
@@ -219,6 +262,8 @@ def _room(prefix: str, r: str, room: Room, index: int) -> Iterator[str]:
     yield f"{r} {T['index']} {_int(index)}"
     for i, obj in enumerate(room.scene_graph.objects):
         yield from _object(prefix, r, obj, i)
+        if obj.timed:
+            yield from _history(prefix, obj)
     seen: Counter[tuple[str, str, str]] = Counter()
     for i, rel in enumerate(room.scene_graph.relations):
         key = (rel.subject, rel.predicate, rel.object)
@@ -262,6 +307,29 @@ def _object(prefix: str, r: str, obj: SceneObject, index: int) -> Iterator[str]:
                f"{h} {T['label']} {_lit(label_k)} .\n"
                f"{h} {T['score']} {_dbl(score)} .\n"
                f"{h} {T['rank']} {_int(rank)}")
+
+
+def _history(prefix: str, obj: SceneObject) -> Iterator[str]:
+    """The FORMATS.md 10 fields of a timed object: status, first and last seen, one SOSA sighting each."""
+    T = _T
+    o = f"{prefix}{obj.id}>"
+    yield (f"{o} {T['status']} {_STATUS[obj.status.value]} .\n"
+           f"{o} {T['firstSeen']} {_dbl(obj.first_seen)} .\n"
+           f"{o} {T['lastSeen']} {_dbl(obj.last_seen)}")
+    for i, s in enumerate(obj.sightings):
+        h = f"{prefix}{obj.id}/sighting/{i + 1}>"
+        x, y, z = s.position
+        yield (f"{o} {T['hasSighting']} {h} .\n"
+               f"{h} {_TYPE} {T['Sighting']} .\n"
+               f"{h} {_FOI} {o} .\n"
+               f"{h} {_RESULT_TIME} \"{date_time(s.time)}{_DATETIME_TAIL} .\n"
+               f"{h} {T['time']} {_dbl(s.time)} .\n"
+               f"{h} {T['room']} {prefix}{s.room}> .\n"
+               f"{h} {T['x']} {_dbl(x)} .\n"
+               f"{h} {T['y']} {_dbl(y)} .\n"
+               f"{h} {T['z']} {_dbl(z)} .\n"
+               f"{h} {T['index']} {_int(i)} .\n"
+               f"{h} {_DERIVED} {prefix}recording/{iris.time_key(s.time)}>")
 
 
 def _door(name: str, prefix: str, d: str, door: Door, index: int) -> Iterator[str]:

@@ -13,6 +13,8 @@ door point                   ``D/<door>/point/<point label>``
 label hypothesis             ``D/<object>/label/<rank>`` (rank 1 is the best label)
 relation                     ``D/<subject>/rel/<predicate>/<object>``
 navigation edge              ``D/edge/<source>/<behaviour>/<target>/<room>``
+sighting of an object        ``D/<object>/sighting/<n>`` (n from 1, oldest first)
+recording                    ``D/recording/<time>`` (its time in seconds, plain decimal)
 asserted graph               ``https://w3id.org/tsm-kg/graph/<name>``
 inferred graph               ``https://w3id.org/tsm-kg/graph/<name>/inferred``
 ===========================  =====================================================
@@ -34,6 +36,7 @@ Examples
 
 from __future__ import annotations
 
+from decimal import Decimal
 from functools import lru_cache
 from urllib.parse import quote
 
@@ -100,6 +103,26 @@ def edge_iri(name: str, source: str, behavior: str, target: str, room: str, n: i
     """The IRI of the ``n``-th navigation edge with this source, behaviour, target and room."""
     suffix = "" if n == 1 else f"/{n}"
     return NamedNode(f"{map_prefix(name)}edge/{source}/{behavior}/{target}/{room}{suffix}")
+
+
+def sighting_iri(name: str, object_id: str, n: int) -> NamedNode:
+    """The IRI of an object's ``n``-th sighting (1 is the oldest)."""
+    return NamedNode(f"{map_prefix(name)}{object_id}/sighting/{n}")
+
+
+def time_key(seconds: float) -> str:
+    """A time as plain decimal digits, no exponent and no trailing zeros (``1e-05`` -> ``"0.00001"``).
+
+    >>> time_key(1734300000.0), time_key(1e-5), time_key(0.1 + 0.2)
+    ('1734300000', '0.00001', '0.30000000000000004')
+    """
+    text = format(Decimal(repr(float(seconds))), "f")
+    return text.rstrip("0").rstrip(".") if "." in text else text
+
+
+def recording_iri(name: str, seconds: float) -> NamedNode:
+    """The IRI of the recording of map ``name`` made at ``seconds`` (the time its sightings carry)."""
+    return NamedNode(f"{map_prefix(name)}recording/{time_key(seconds)}")
 
 
 def id_of(iri: NamedNode | str, name: str) -> str:

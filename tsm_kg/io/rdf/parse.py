@@ -34,11 +34,13 @@ from pyoxigraph import Literal, NamedNode, Quad, Store, Triple, parse
 from tsm_kg.errors import FormatError
 from tsm_kg.io.rdf import iris
 from tsm_kg.io.rdf import formats
-from tsm_kg.io.rdf.vocab import BEHAVIORS, GRAPH_NS, RDF_TYPE, TSM, XSD_DECIMAL, XSD_DOUBLE, XSD_INTEGER, XSD_STRING
+from tsm_kg.io.rdf.vocab import (BEHAVIORS, GRAPH_NS, RDF_TYPE, SOSA_HAS_FEATURE_OF_INTEREST, STATUSES, TSM, XSD_DECIMAL,
+                                  XSD_DOUBLE, XSD_INTEGER, XSD_STRING)
 from tsm_kg.model import TSM as TsmModel
-from tsm_kg.model import Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, TopoMap
+from tsm_kg.model import Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, Sighting, TopoMap
 
 _BEHAVIOR_OF = {TSM[local].value: Behavior(code) for code, local in BEHAVIORS.items()}
+_STATUS_OF = {TSM[local].value: value for value, local in STATUSES.items()}
 
 
 class _Graph:
@@ -211,13 +213,15 @@ def _read_map(g: _Graph, m: NamedNode, name: str) -> TsmModel:
         if home not in room_set:
             raise g.fail(s, f"tsm:room {_show(home)} is not a room of map {name!r}")
         relations_of[home].append(s)
+    sightings_of = _sightings(g, prefix, name)
 
     rooms: dict[str, Room] = {}
     for r in room_nodes:
         rid = room_ids[r]
         objs = sorted(objects_of.get(r, []), key=lambda o: (g.integer(o, TSM.index), o.value))
         rels = sorted(relations_of.get(r, []), key=lambda x: (g.integer(x, TSM.index), _show(x)))
-        sg = _model(g, r, SceneGraph, tuple(_object(g, o, name) for o in objs), tuple(_relation(g, x, name) for x in rels))
+        sg = _model(g, r, SceneGraph, tuple(_object(g, o, name, sightings_of.get(o, ())) for o in objs),
+                    tuple(_relation(g, x, name) for x in rels))
         conf = g.number(r, TSM.labelConfidence, optional=True)
         rooms[rid] = _model(
             g, r, Room,
@@ -251,8 +255,18 @@ def _model(g: _Graph, subject: Any, build: Any, *args: Any, **kwargs: Any) -> An
         raise g.fail(subject, str(exc)) from None
 
 
-def _object(g: _Graph, o: NamedNode, name: str) -> SceneObject:
+def _object(g: _Graph, o: NamedNode, name: str, sightings: tuple[Sighting, ...] = ()) -> SceneObject:
     hyps = g.ordered(o, TSM.hasLabelHypothesis, key=TSM.rank)
+    timed: dict[str, Any] = {}
+    status = g.one(o, TSM.status, optional=True)
+    if status is not None:
+        if status not in (TSM.Present, TSM.Moved, TSM.Absent):
+            raise g.fail(o, f"tsm:status {_show(status)} is not tsm:Present, tsm:Moved or tsm:Absent")
+        timed["status"] = _STATUS_OF[status.value]
+    for key, prop in (("first_seen", TSM.firstSeen), ("last_seen", TSM.lastSeen)):
+        value = g.number(o, prop, optional=True)
+        if value is not None:
+            timed[key] = value
     return _model(
         g, o, SceneObject,
         id=_id(g, o, name),
@@ -261,7 +275,26 @@ def _object(g: _Graph, o: NamedNode, name: str) -> SceneObject:
         sigma=(g.number(o, TSM.sigmaX), g.number(o, TSM.sigmaY), g.number(o, TSM.sigmaZ)),
         labels=tuple((g.string(h, TSM.label), g.number(h, TSM.score)) for h in hyps),
         points=g.integer(o, TSM.pointCount),
+        sightings=sightings,
+        **timed,
     )
+
+
+def _sightings(g: _Graph, prefix: str, name: str) -> dict[NamedNode, tuple[Sighting, ...]]:
+    """Each object's sightings (FORMATS.md 10), in ``tsm:index`` order, keyed by the object's IRI."""
+    found: dict[NamedNode, list[tuple[int, str, Sighting]]] = defaultdict(list)
+    for s in g.subjects_of_type(TSM.Sighting):
+        if not (isinstance(s, NamedNode) and s.value.startswith(prefix)):
+            continue
+        of = g.node(s, SOSA_HAS_FEATURE_OF_INTEREST)
+        sighting = _model(
+            g, s, Sighting,
+            time=g.number(s, TSM.time),
+            room=_id(g, g.node(s, TSM.room), name),
+            position=(g.number(s, TSM.x), g.number(s, TSM.y), g.number(s, TSM.z)),
+        )
+        found[of].append((g.integer(s, TSM.index), s.value, sighting))
+    return {o: tuple(x for _, _, x in sorted(items, key=lambda t: t[:2])) for o, items in found.items()}
 
 
 def _relation(g: _Graph, x: Any, name: str) -> Relation:

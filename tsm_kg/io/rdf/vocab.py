@@ -55,6 +55,7 @@ OWL_NS = "http://www.w3.org/2002/07/owl#"
 XSD_NS = "http://www.w3.org/2001/XMLSchema#"
 BOT_NS = "https://w3id.org/bot#"
 SOSA_NS = "http://www.w3.org/ns/sosa/"
+PROV_NS = "http://www.w3.org/ns/prov#"
 
 #: Prefixes for serialisers and query text.
 PREFIXES: dict[str, str] = {
@@ -65,6 +66,7 @@ PREFIXES: dict[str, str] = {
     "xsd": XSD_NS,
     "bot": BOT_NS,
     "sosa": SOSA_NS,
+    "prov": PROV_NS,
 }
 
 CLASSES = (
@@ -72,20 +74,21 @@ CLASSES = (
     "Kitchen", "Bedroom", "LivingRoom", "DiningRoom", "Bathroom", "Toilet", "Corridor", "Office",
     "StorageRoom", "Garage", "Outdoor",
     "NavigationEdge", "Behavior", "SceneObject", "Relation", "Observation", "Detection", "LabelHypothesis",
+    "Sighting", "Recording", "ObjectStatus",
 )
 OBJECT_PROPERTIES = (
     "hasRoom", "hasDoor", "hasEdge", "connects", "firstRoom", "secondRoom", "isFirstRoomOf", "connectedBy",
     "adjacentTo", "jambA", "jambB", "hasDoorPoint", "source", "target", "behavior", "room",
     "locatedIn", "contains",
     "relatedTo", "on", "under", "above", "below", "nextTo", "near", "in", "behind", "inFrontOf", "hasPart",
-    "subject", "object", "hasLabelHypothesis", "observedObject",
+    "subject", "object", "hasLabelHypothesis", "observedObject", "hasSighting", "status",
 )
 DATATYPE_PROPERTIES = (
     "name", "mapFile", "label", "category", "labelConfidence", "frame", "code", "x", "y", "z",
     "sigmaX", "sigmaY", "sigmaZ", "pointCount", "score", "rank", "predicateName", "evidenceCount",
-    "distance", "pointLabel", "index",
+    "distance", "pointLabel", "index", "firstSeen", "lastSeen", "time",
 )
-INDIVIDUALS = ("EnterRoom", "LeaveRoom", "CrossRoom")
+INDIVIDUALS = ("EnterRoom", "LeaveRoom", "CrossRoom", "Present", "Moved", "Absent")
 
 #: Every term the ontology defines in its namespace (local names).
 TERMS: frozenset[str] = frozenset(CLASSES + OBJECT_PROPERTIES + DATATYPE_PROPERTIES + INDIVIDUALS)
@@ -171,6 +174,10 @@ class _Fixed:
     string = NamedNode(XSD_NS + "string")
     boolean = NamedNode(XSD_NS + "boolean")
     decimal = NamedNode(XSD_NS + "decimal")
+    date_time = NamedNode(XSD_NS + "dateTime")
+    has_feature_of_interest = NamedNode(SOSA_NS + "hasFeatureOfInterest")
+    result_time = NamedNode(SOSA_NS + "resultTime")
+    was_derived_from = NamedNode(PROV_NS + "wasDerivedFrom")
 
 
 RDF_TYPE = _Fixed.type
@@ -180,11 +187,18 @@ XSD_INTEGER = _Fixed.integer
 XSD_STRING = _Fixed.string
 XSD_BOOLEAN = _Fixed.boolean
 XSD_DECIMAL = _Fixed.decimal
+XSD_DATETIME = _Fixed.date_time
+SOSA_HAS_FEATURE_OF_INTEREST = _Fixed.has_feature_of_interest
+SOSA_RESULT_TIME = _Fixed.result_time
+PROV_WAS_DERIVED_FROM = _Fixed.was_derived_from
 
 # --------------------------------------------------------------------------- model values -> terms
 
 #: Behaviour code (``Behavior.value``) -> individual local name.
 BEHAVIORS: dict[str, str] = {"ER": "EnterRoom", "LR": "LeaveRoom", "CR": "CrossRoom"}
+
+#: Object status (``ObjectStatus.value``) -> individual local name.
+STATUSES: dict[str, str] = {"present": "Present", "moved": "Moved", "absent": "Absent"}
 
 #: Room category (``Room.category``) -> room class local name. Other categories stay plain ``tsm:Room``.
 ROOM_CLASSES: dict[str, str] = {
