@@ -33,9 +33,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-from pyoxigraph import NamedNode, Quad, RdfFormat, Store, Triple, parse
+from pyoxigraph import BlankNode, Literal, NamedNode, Quad, RdfFormat, Store, Triple, parse
 
 from tsm_kg.errors import QueryError, TsmError
 from tsm_kg.io.rdf import iris
@@ -112,12 +112,17 @@ class _Op:
     ``reads`` / ``writes`` are ``None`` when the text is not a plain
     insert over fixed predicates (a variable predicate, a path, FILTER, ...):
     such an operation runs every round and is taken to change anything.
+    ``local`` says that the operation's body (each branch of a UNION) is
+    one connected pattern and holds every term of its template, so what it
+    infers joins resources that its input already joins (see
+    :func:`update_inferred`).
     """
 
     rule: Rule
     text: str
     reads: frozenset[str] | None
     writes: frozenset[str] | None
+    local: bool = False
 
 
 def _operations(r: Rule) -> list[_Op]:
@@ -152,7 +157,8 @@ def _operations(r: Rule) -> list[_Op]:
         writes = _predicates(toks[i + 2:t_end], prefixes)
         reads = _predicates(toks[t_end + 3:b_end], prefixes)
         text = prologue + r.text[toks[i][2]:toks[b_end][3]]
-        ops.append(_Op(r, text, reads, writes))
+        local = _is_local(toks[i + 2:t_end], toks[t_end + 3:b_end])
+        ops.append(_Op(r, text, reads, writes, local and reads is not None and writes is not None))
         i = b_end + 1
         if i < len(toks) and toks[i][1] == ";":
             i += 1
@@ -210,6 +216,90 @@ def _predicates(toks: list[tuple[str, str, int, int]], prefixes: dict[str, str])
     return frozenset(out)
 
 
+_TERM = ("iri", "pname", "var")
+
+
+def _triple_patterns(toks: list[tuple[str, str, int, int]]) -> list[tuple[str, str]] | None:
+    """``(subject, object)`` of each triple pattern of a plain group (``;`` and ``,`` lists, fixed paths); else None."""
+    out: list[tuple[str, str]] = []
+    i, n = 0, len(toks)
+    while i < n:
+        if toks[i][0] not in _TERM:
+            return None
+        subject = toks[i][1]
+        i += 1
+        while True:
+            j = i
+            while j < n and (toks[j][0] in ("iri", "pname") or toks[j][1] in ("a", "/", "+", "*")):
+                j += 1
+            if j == i:
+                return None
+            i = j
+            while True:
+                if i >= n or toks[i][0] not in _TERM + ("lit", "num"):
+                    return None
+                out.append((subject, toks[i][1]))
+                i += 1
+                if i < n and toks[i][1] == ",":
+                    i += 1
+                    continue
+                break
+            if i < n and toks[i][1] == ";":
+                i += 1
+                continue
+            break
+        if i < n:
+            if toks[i][1] != ".":
+                return None
+            i += 1
+    return out
+
+
+def _branches(toks: list[tuple[str, str, int, int]]) -> list[list[tuple[str, str]]] | None:
+    """The triple patterns of a WHERE body: one plain group, or ``{ } UNION { } ...``; None for anything else."""
+    if not toks or toks[0][1] != "{":
+        patterns = _triple_patterns(toks)
+        return None if patterns is None else [patterns]
+    out = []
+    i = 0
+    while i < len(toks):
+        end = _group_end(toks, i) if toks[i][1] == "{" else -1
+        patterns = None if end < 0 else _triple_patterns(toks[i + 1:end])
+        if patterns is None:
+            return None
+        out.append(patterns)
+        i = end + 1
+        if i < len(toks):
+            if toks[i][1].upper() != "UNION":
+                return None
+            i += 1
+    return out
+
+
+def _is_local(template: list[tuple[str, str, int, int]], body: list[tuple[str, str, int, int]]) -> bool:
+    """Whether every branch of ``body`` is connected and holds every term of ``template``."""
+    head = _triple_patterns(template)
+    branches = _branches(body)
+    if not head or not branches:
+        return False
+    head_terms = {t for pattern in head for t in pattern}
+    for patterns in branches:
+        if not patterns:
+            return False
+        parent: dict[str, str] = {}
+
+        def find(x: str) -> str:
+            while parent.setdefault(x, x) != x:
+                x = parent[x]
+            return x
+
+        for a, b in patterns:
+            parent[find(a)] = find(b)
+        if len({find(t) for t in parent}) != 1 or not head_terms <= set(parent):
+            return False
+    return True
+
+
 #: Scratch graph holding the asserted triples the rules could also derive (to tell inferred ones apart).
 _ASSERTED = NamedNode("urn:x-tsm-kg:asserted")
 
@@ -227,6 +317,49 @@ def _count(scratch: Store, predicates: Iterable[str] | None) -> dict[str | None,
         for row in rows:
             out[row["p"].value] = int(row["n"].value)
     return out
+
+
+def _run_ops(scratch: Store, ops: list[_Op], counts: dict[str, int], written: set[str] | None) -> int:
+    """Run ``ops`` over ``scratch`` round after round until a round adds nothing; return the rounds.
+
+    In a round an operation runs only if a predicate it reads has changed
+    since it last ran (semi-naive at the level of predicates); ``counts``
+    gains each rule's new triples.
+    """
+    sizes = _count(scratch, written)
+    changed_at: dict[str | None, int] = {}  # predicate (None: any) -> clock of the run that last changed it
+    started = [-1] * len(ops)
+    clock = 0
+    rounds = 0
+    while True:
+        rounds += 1
+        added = 0
+        for k, op in enumerate(ops):
+            if started[k] >= 0 and op.reads is not None:
+                last = max([changed_at.get(p, -1) for p in op.reads] + [changed_at.get(None, -1)])
+                if last < started[k]:
+                    continue  # nothing it reads changed since it last ran: it would add nothing
+            clock += 1
+            started[k] = clock
+            try:
+                scratch.update(op.text)
+            except SyntaxError as exc:
+                raise QueryError(f"rule {op.rule.name} ({op.rule.path}): {exc}") from None
+            after = _count(scratch, written if op.writes is None else op.writes)
+            new = 0
+            for p, n in after.items():
+                if n != sizes.get(p):
+                    new += n - sizes.get(p, 0)
+                    changed_at[p] = clock
+            sizes.update(after)
+            if op.writes is None and new:
+                changed_at[None] = clock
+            counts[op.rule.name] = counts.get(op.rule.name, 0) + new
+            added += new
+        if added == 0:
+            return rounds
+        if rounds >= MAX_ROUNDS:
+            raise QueryError(f"reasoning did not reach a fixpoint in {MAX_ROUNDS} rounds")
 
 
 def _fixpoint(asserted: bytes | list[Quad] | tuple[Store, NamedNode], chosen: tuple[Rule, ...]
@@ -267,40 +400,7 @@ def _fixpoint(asserted: bytes | list[Quad] | tuple[Store, NamedNode], chosen: tu
     scratch.update(f"INSERT {{ GRAPH {_ASSERTED} {{ ?s ?p ?o }} }} WHERE {{ {values}?s ?p ?o }}")
 
     counts = {r.name: 0 for r in chosen}
-    sizes = _count(scratch, written)
-    changed_at: dict[str | None, int] = {}  # predicate (None: any) -> clock of the run that last changed it
-    started = [-1] * len(ops)
-    clock = 0
-    rounds = 0
-    while True:
-        rounds += 1
-        added = 0
-        for k, op in enumerate(ops):
-            if started[k] >= 0 and op.reads is not None:
-                last = max([changed_at.get(p, -1) for p in op.reads] + [changed_at.get(None, -1)])
-                if last < started[k]:
-                    continue  # nothing it reads changed since it last ran: it would add nothing
-            clock += 1
-            started[k] = clock
-            try:
-                scratch.update(op.text)
-            except SyntaxError as exc:
-                raise QueryError(f"rule {op.rule.name} ({op.rule.path}): {exc}") from None
-            after = _count(scratch, written if op.writes is None else op.writes)
-            new = 0
-            for p, n in after.items():
-                if n != sizes.get(p):
-                    new += n - sizes.get(p, 0)
-                    changed_at[p] = clock
-            sizes.update(after)
-            if op.writes is None and new:
-                changed_at[None] = clock
-            counts[op.rule.name] += new
-            added += new
-        if added == 0:
-            break
-        if rounds >= MAX_ROUNDS:
-            raise QueryError(f"reasoning did not reach a fixpoint in {MAX_ROUNDS} rounds")
+    rounds = _run_ops(scratch, ops, counts, written)
     result = scratch.query(
         f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ {values}?s ?p ?o FILTER NOT EXISTS {{ GRAPH {_ASSERTED} {{ ?s ?p ?o }} }} }}"
     )
@@ -345,9 +445,14 @@ def materialize(
     (N-Triples of that graph), the store's copy is read instead, restricted to
     the predicates the rules use, which is less to load.
     """
+    return _materialize(store, name, _chosen(selected), asserted)
+
+
+def _materialize(store: Store, name: str, chosen: tuple[Rule, ...], asserted: bytes | list[Quad] | None = None
+                 ) -> Inference:
     if asserted is None or isinstance(asserted, bytes):
         asserted = (store, iris.graph_iri(name))
-    inference, nq = _infer(asserted, name, _chosen(selected))
+    inference, nq = _infer(asserted, name, chosen)
     graph = iris.inferred_graph_iri(name)
     if store.contains_named_graph(graph):
         store.remove_graph(graph)
@@ -355,3 +460,144 @@ def materialize(
     if nq:
         store.bulk_load(nq, format=RdfFormat.N_QUADS, lenient=True)
     return inference
+
+
+# --------------------------------------------------------------------------- incremental reasoning
+
+
+@dataclass(frozen=True)
+class Increment:
+    """What :func:`update_inferred` did to one map's inferred graph.
+
+    ``added`` / ``removed`` count the inferred triples that appeared and went;
+    ``rules`` names the rules that ran again (the others' triples were kept);
+    ``region`` is the number of resources whose inferences were recomputed,
+    ``None`` when they all were; ``full`` says that the rules could not be
+    analysed and the inferred graph was materialised from scratch.
+    """
+
+    added: int
+    removed: int
+    rules: tuple[str, ...]
+    region: int | None
+    full: bool
+    seconds: float
+
+
+def _closure(ops: list[_Op], changed: set[str]) -> set[str]:
+    """The predicates whose inferred triples may change when the asserted triples of ``changed`` do."""
+    affected = set(changed)
+    grown = True
+    while grown:
+        grown = False
+        for op in ops:
+            if op.reads & affected and not op.writes <= affected:
+                affected |= op.writes
+                grown = True
+    return affected
+
+
+def _values(var: str, terms: Iterable[object]) -> str:
+    return f"VALUES ?{var} {{ " + " ".join(str(t) for t in terms) + " }"
+
+
+def update_inferred(store: Store, name: str, added: Iterable[Triple], removed: Iterable[Triple],
+                    selected: Iterable[str] | None = None) -> Increment:
+    """Apply a change of map ``name``'s asserted triples and bring its inferred graph up to date incrementally.
+
+    The store must hold the map's asserted graph and an inferred graph that
+    is the full materialisation of it (:func:`materialize`). Afterwards the
+    asserted graph has lost ``removed`` and gained ``added``, and the inferred
+    graph equals what :func:`materialize` would give from scratch, but only
+    this work was done:
+
+    1. *Rules.* The predicates of the changed triples, closed under "an
+       operation reads one of them, so what it writes may change", are the
+       affected predicates; only the operations that write one of them run
+       again. Every other inferred triple is kept: the operations that made
+       it read nothing that changed (the rules are monotone inserts, so their
+       least fixpoint is a function of their input).
+    2. *Region.* When each of those operations is local (each branch of its
+       body one connected pattern holding every term of its template), a
+       derivation never leaves a connected component of the graph of the
+       triples they use, so only the components that hold an end of a
+       changed triple are recomputed: for a moved cup, the rooms it left and
+       entered with their objects, not the house.
+
+    An operation that cannot be analysed (not a plain insert over fixed
+    predicates) makes the whole inferred graph be materialised again
+    (``full``).
+
+    Returns
+    -------
+    Increment
+    """
+    return _update(store, name, added, removed, _chosen(selected))
+
+
+def _update(store: Store, name: str, added: Iterable[Triple], removed: Iterable[Triple], chosen: tuple[Rule, ...]
+            ) -> Increment:
+    start = time.perf_counter()
+    asserted_graph, inferred_graph = iris.graph_iri(name), iris.inferred_graph_iri(name)
+    added = [t for t in dict.fromkeys(added)]
+    removed = [t for t in dict.fromkeys(removed) if t not in set(added)]
+    added = [t for t in added if Quad(t.subject, t.predicate, t.object, asserted_graph) not in store]
+    removed = [t for t in removed if Quad(t.subject, t.predicate, t.object, asserted_graph) in store]
+    ops = [op for r in chosen for op in _operations(r)]
+
+    def apply_delta() -> None:
+        for t in removed:
+            store.remove(Quad(t.subject, t.predicate, t.object, asserted_graph))
+        store.extend(Quad(t.subject, t.predicate, t.object, asserted_graph) for t in added)
+
+    if any(op.reads is None or op.writes is None for op in ops):
+        before = sum(1 for _ in store.quads_for_pattern(None, None, None, inferred_graph))
+        apply_delta()
+        inference = _materialize(store, name, chosen)
+        new = {q.triple for q in inference.quads}
+        return Increment(len(new), before, tuple(r.name for r in chosen), None, True, time.perf_counter() - start)
+    affected = _closure(ops, {t.predicate.value for t in added + removed})
+    rerun = [op for op in ops if op.writes & affected]
+    used = set().union(*(op.reads | op.writes for op in rerun)) if rerun else set()
+    seeds = {term for t in added + removed if t.predicate.value in used for term in (t.subject, t.object)}
+    if not rerun or not seeds:
+        apply_delta()
+        return Increment(0, 0, (), 0, False, time.perf_counter() - start)
+
+    region: list[Any] | None = None
+    if all(op.local for op in rerun) and not any(isinstance(s, BlankNode) for s in seeds):
+        path = "|".join(f"<{p}>|^<{p}>" for p in sorted(used))
+        rows = store.query(f"SELECT DISTINCT ?n WHERE {{ {_values('seed', seeds)} ?seed ({path})* ?n }}",
+                           default_graph=[asserted_graph, inferred_graph])
+        region = sorted({row["n"] for row in rows} | seeds, key=str)
+        if any(isinstance(n, BlankNode) for n in region):
+            region = None
+    only = "" if region is None else _values("s", [n for n in region if not isinstance(n, Literal)]) + " "
+    kept = sorted(used - affected)
+
+    def triples_of(graph: NamedNode, predicates: Iterable[str]) -> bytes:
+        predicates = sorted(predicates)
+        if not predicates:
+            return b""
+        data = store.query(f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ {only}{_values('p', (f'<{p}>' for p in predicates))} "
+                           f"GRAPH {graph} {{ ?s ?p ?o }} }}")
+        return data.serialize(format=RdfFormat.N_TRIPLES) or b""
+
+    old = {q.triple for q in parse(triples_of(inferred_graph, affected), format=RdfFormat.N_TRIPLES)}
+    apply_delta()
+    scratch = Store()
+    for data in (triples_of(asserted_graph, used), triples_of(inferred_graph, kept)):
+        if data:
+            scratch.bulk_load(data, format=RdfFormat.N_TRIPLES, lenient=True)
+    scratch.update(f"INSERT {{ GRAPH {_ASSERTED} {{ ?s ?p ?o }} }} WHERE {{ ?s ?p ?o }}")
+    written = set().union(*(op.writes for op in rerun))
+    _run_ops(scratch, rerun, {}, written)
+    result = scratch.query(f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ {_values('p', (f'<{p}>' for p in sorted(affected)))} "
+                           f"?s ?p ?o FILTER NOT EXISTS {{ GRAPH {_ASSERTED} {{ ?s ?p ?o }} }} }}")
+    new = set(result)
+    for t in old - new:
+        store.remove(Quad(t.subject, t.predicate, t.object, inferred_graph))
+    store.extend(Quad(t.subject, t.predicate, t.object, inferred_graph) for t in new - old)
+    names = tuple(dict.fromkeys(op.rule.name for op in rerun))
+    return Increment(len(new - old), len(old - new), names, None if region is None else len(region), False,
+                     time.perf_counter() - start)

@@ -39,12 +39,13 @@ from functools import cache, lru_cache
 from typing import Any
 
 from pyoxigraph import (BlankNode, Literal, NamedNode, Quad, QueryBoolean, QuerySolutions, RdfFormat, Store, Triple,
+                        parse,
                         Variable)
 
 from tsm_kg.errors import QueryError, UnknownNodeError
 from tsm_kg.io.rdf import iris
 from tsm_kg.io.rdf.emit import double, ntriples
-from tsm_kg.kg.reason import Inference, materialize
+from tsm_kg.kg.reason import Increment, Inference, materialize, update_inferred
 from tsm_kg.io.rdf.vocab import NS, PREFIXES, RELATION_PROPERTIES, TSM, property_for
 from tsm_kg.model import TSM as TsmModel
 from tsm_kg.resources import data_dir
@@ -230,6 +231,25 @@ class TsmStore:
         self._store.bulk_load(data, format=RdfFormat.N_TRIPLES, to_graph=graph, lenient=True)
         self._maps[tsm.name] = tsm
         return materialize(self._store, tsm.name, asserted=data) if reason else None
+
+    def update(self, tsm: TsmModel) -> Increment:
+        """Replace a map by a later version of it (``tsm-kg update``), reasoning only about what changed.
+
+        The asserted graph changes by the triples the two versions do not
+        share; the inferred graph follows incrementally
+        (:func:`~tsm_kg.kg.reason.update_inferred`) and ends equal to that
+        of :meth:`add`. A map not held yet is added.
+        """
+        if tsm.name not in self._maps:
+            self.add(tsm)
+            return Increment(0, 0, (), None, True, 0.0)
+        graph = iris.graph_iri(tsm.name)
+        old = {q.triple for q in self._store.quads_for_pattern(None, None, None, graph)}
+        new = {q.triple for q in parse(ntriples(tsm), format=RdfFormat.N_TRIPLES)}
+        step = update_inferred(self._store, tsm.name, sorted(new - old, key=str), sorted(old - new, key=str))
+        self._maps[tsm.name] = tsm
+        self._id_cache = {k: v for k, v in self._id_cache.items() if k[0] != tsm.name}
+        return step
 
     def reason(self, name: str | None = None) -> Inference:
         """Recompute the inferred graph of map ``name`` (the only map when ``None``)."""
