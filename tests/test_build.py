@@ -48,7 +48,8 @@ def explore_build(small_inputs, tmp_path_factory, kit):
 def test_per_room_build_report_and_outputs(rooms_build, small_inputs):
     r = rooms_build
     names = sorted(p.name for p in r.out_dir.iterdir())
-    assert names == ["index.html", "map.png", "report.json", "scene_graphs", "thumbnails", "tsm.json", "tsm.ttl"]
+    assert names == ["appearance.json", "index.html", "map.png", "report.json", "scene_graphs", "thumbnails", "tsm.json",
+                     "tsm.ttl"]
     assert sorted(p.stem for p in (r.out_dir / "scene_graphs").glob("*.png")) == sorted(r.tsm.rooms)
     objects = {o.id for room in r.tsm.rooms.values() for o in room.scene_graph.objects}
     assert {p.stem for p in (r.out_dir / "thumbnails").glob("*.png")} == objects

@@ -22,7 +22,9 @@ Stages, each timed in ``report.json``'s ``stages``:
     (:func:`tsm_kg.perception.roomlabel.label_rooms`); a label given in the
     annotation always wins;
 ``write``
-    ``tsm.json``, ``tsm.ttl`` and ``report.json`` into a fresh folder that
+    ``tsm.json``, ``tsm.ttl``, ``report.json`` and ``appearance.json`` (what
+    ``tsm-kg update`` compares objects by: :mod:`tsm_kg.perception.update`)
+    into a fresh folder that
     replaces ``OUT`` only when everything is written
     (:func:`tsm_kg.io.atomic.atomic_dir`): a build that fails or is killed
     leaves an earlier ``OUT`` as it was.
@@ -213,12 +215,14 @@ def build(
         stages["split"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    results = _run_jobs(room_jobs, jobs, progress, word_similarity)
+    used: dict[str, Any] = {}
+    results = _run_jobs(room_jobs, jobs, progress, word_similarity, used=used)
     stages["perception"] = time.perf_counter() - t0
 
     rooms: dict[str, Room] = {}
     report_rooms: dict[str, Any] = {}
     thumbnails: dict[str, Any] = {}
+    appearances: dict[str, Any] = {}
     for room_id, room in topo_tsm.rooms.items():
         if room_id not in results:
             rooms[room_id] = room
@@ -229,6 +233,7 @@ def build(
             continue
         graph, rep = results[room_id]
         thumbnails.update(rep.pop(_THUMBNAILS, {}))
+        appearances.update(rep.pop(_APPEARANCES, {}))
         frame = rep.get("frame", CoordinateFrame.SEQUENCE)
         rooms[room_id] = Room(room.id, room.label, room.position, graph, frame, room.label_confidence)
         entry = {k: rep[k] for k in REPORT_KEYS}
@@ -237,6 +242,8 @@ def build(
         if cfg.exploration is not None:
             entry["frame_ranges"] = [[a, b] for a, b in ranges.get(room_id, [])]
         entry["seconds"] = rep.get("seconds", {})
+        if rep.get("time") is not None:
+            entry["time"] = rep["time"]
         report_rooms[room_id] = entry
     tsm = TSM(TopoMap(rooms, dict(topo_tsm.topo.doors), topo_tsm.topo.edges), topo_tsm.name, topo_tsm.map)
 
@@ -248,7 +255,9 @@ def build(
     report: dict[str, Any] = {"rooms": report_rooms, "stages": {}}
     if split_info is not None:
         report["split"] = split_info
-    files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails)
+    table = used.get("word_similarity")
+    files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails, appearances=appearances,
+                   labels=table.table if isinstance(table, LabelTable) else None)
     return BuildResult(out, tsm, report, files, notes)
 
 
@@ -356,8 +365,16 @@ def _label_table(labels: Sequence[str], ignore: frozenset[str]) -> LabelTable:
 
 
 def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
-              word_similarity: Callable[[str, str], float] | None) -> dict[str, tuple[Any, dict]]:
-    """Run the perception of every room, in worker processes when ``jobs`` > 1."""
+              word_similarity: Callable[[str, str], float] | None,
+              worker: Callable[[RoomJob], Any] | None = None, used: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Run the perception of every room, in worker processes when ``jobs`` > 1.
+
+    ``worker`` (a picklable callable of a :class:`RoomJob`, default one room's
+    scene graph and counters) is what runs per room: ``tsm-kg update`` runs
+    its own. ``used``, when given, receives the word similarity the rooms
+    were built with (``"word_similarity"``), so that it can be kept.
+    """
+    worker = worker or _room_job
     from dataclasses import replace
 
     from tqdm import tqdm
@@ -376,9 +393,11 @@ def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
     results: dict[str, tuple[Any, dict]] = {}
     if n == 1:
         sim = similarity()
+        if used is not None:
+            used["word_similarity"] = sim
         with tqdm(total=len(room_jobs), desc="perception", unit="room", disable=not progress) as bar:
             for job in room_jobs:
-                results[job.room_id] = _room_job(replace(job, progress=progress, word_similarity=sim))
+                results[job.room_id] = worker(replace(job, progress=progress, word_similarity=sim))
                 bar.update(1)
         return results
     import multiprocessing
@@ -393,7 +412,9 @@ def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
         # start the workers before this stage's progress bar exists
         pool.submit(os.getpid).result()
         sim = similarity()
-        futures = {pool.submit(_room_job, replace(job, word_similarity=sim)): job.room_id for job in room_jobs}
+        if used is not None:
+            used["word_similarity"] = sim
+        futures = {pool.submit(worker, replace(job, word_similarity=sim)): job.room_id for job in room_jobs}
         with tqdm(total=len(room_jobs), desc="perception", unit="room", disable=not progress) as bar:
             try:
                 for future in as_completed(futures):
@@ -420,12 +441,14 @@ def _worker_init() -> None:
 
 
 _THUMBNAILS = "_thumbnails"
+_APPEARANCES = "_appearances"
 
 
 def _room_job(job: RoomJob) -> tuple[Any, dict]:
     """Worker: one room's scene graph and counters (runs in a worker process)."""
     from tsm_kg.perception.detectors import get_detector
     from tsm_kg.perception.pipeline import PerceptionParams, build_room_graph
+    from tsm_kg.perception.update import appearances_from_details
 
     params = PerceptionParams.from_mapping(job.perception)
     detector = get_detector(job.detector, **job.detector_options)
@@ -437,7 +460,17 @@ def _room_job(job: RoomJob) -> tuple[Any, dict]:
     nodes = details["global_graph"].nodes
     report[_THUMBNAILS] = {obj_id: nodes[key].thumbnail for key, obj_id in details["ids"].items()
                            if getattr(nodes[key], "thumbnail", None) is not None}
+    report[_APPEARANCES] = appearances_from_details(details)
+    report["time"] = recording_time(sequence)
     return graph, report
+
+
+def recording_time(sequence: ScanNetSequence) -> list[float] | None:
+    """``[first, last]`` timestamp of a sequence's frames (seconds), ``None`` for a sequence without frames."""
+    if not sequence.indices:
+        return None
+    last = len(sequence.indices) - 1
+    return [float(sequence.timestamp(0, sequence.indices[0])), float(sequence.timestamp(last, sequence.indices[last]))]
 
 
 def _open_sequence(job: RoomJob) -> ScanNetSequence:
@@ -486,7 +519,8 @@ def _label_rooms(tsm: TSM, grid: Any, notes: list[str]) -> TSM:
 
 
 def _write(tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path, t0: float, *,
-           grid: Any = None, thumbnails: dict[str, Any] | None = None) -> dict[str, Path]:
+           grid: Any = None, thumbnails: dict[str, Any] | None = None, appearances: dict[str, Any] | None = None,
+           labels: dict[tuple[str, str], float] | None = None) -> dict[str, Path]:
     from tsm_kg.io import tsmjson
     from tsm_kg.io.atomic import atomic_dir
     from tsm_kg.io.rdf.emit import serialize
@@ -496,6 +530,10 @@ def _write(tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path
     with atomic_dir(out) as tmp:
         (tmp / "tsm.json").write_text(tsmjson.dumps(tsm), encoding="utf-8")
         (tmp / "tsm.ttl").write_bytes(serialize(tsm, "ttl"))
+        if appearances:
+            from tsm_kg.perception.update import APPEARANCE_FILE, appearances_to_json
+
+            (tmp / APPEARANCE_FILE).write_text(appearances_to_json(appearances, labels), encoding="utf-8")
         # The pictures go into the same temporary folder, so they appear with the TSM or not at all.
         if thumbnails:
             write_thumbnails(thumbnails, tmp)

@@ -69,3 +69,7 @@ class ServerError(TsmError):
 
 class PushError(TsmError):
     """A Graph Store request failed: names the URL and the HTTP status (or the network error)."""
+
+
+class UpdateError(TsmError):
+    """A new recording cannot update a build (``tsm-kg update``): names the build, room, time or topology change."""

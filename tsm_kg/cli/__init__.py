@@ -29,6 +29,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "evaluate",
     "sim",
     "build",
+    "living",
     "sgg",
 )
 
