@@ -113,9 +113,9 @@ def make_living_flat() -> TSM:
     """``make_flat`` after a second recording: every kind of history FORMATS.md 10 allows.
 
     obj_2 (cup) was in the bedroom at T1 and is on the kitchen table at T2 (moved, listed in the kitchen);
-    obj_9 (bed) was seen at both times (present); obj_10 (lamp) was seen at T1 and its place was empty at
-    T2 (absent); obj_8 (lamp) is new at T2; obj_11 was seen once at T1 and not looked at since; the other
-    objects carry no time fields at all.
+    obj_9 (bed) and obj_7 (table) were seen at both times (present); obj_10 (lamp) was seen at T1 and its
+    place was empty at T2 (absent); obj_8 (lamp) is new at T2; obj_11 was seen once at T1 and not looked
+    at since; the kitchen's other objects carry no time fields at all.
     """
     from dataclasses import replace
 
@@ -132,6 +132,7 @@ def make_living_flat() -> TSM:
     timed("room_3", "obj_9", sightings=(Sighting(T1, "room_3", (5.0, 6.0, 0.3)), Sighting(T2, "room_3", (5.0, 6.0, 0.3))))
     timed("room_3", "obj_10", status="absent", sightings=(Sighting(T1, "room_3", (4.0, 6.0, 0.5)),))
     timed("room_2", "obj_8", sightings=(Sighting(T2, "room_2", (5.0, 2.5, 0.9)),))
+    timed("room_2", "obj_7", sightings=(Sighting(T1, "room_2", (5.0, 2.5, 0.4)), Sighting(T2, "room_2", (5.0, 2.5, 0.4))))
     timed("room_3", "obj_11", first_seen=T1 - 3600.0, last_seen=T1, sightings=(Sighting(T1, "room_3", (5.0, 6.9, 1.5)),))
     return replace(tsm, topo=TopoMap(rooms, dict(tsm.doors), tsm.edges))
 

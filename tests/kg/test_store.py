@@ -196,7 +196,7 @@ def test_free_text_query_and_bindings_of_python_types(flat_store):
 
 
 def test_errors(flat_store):
-    with pytest.raises(QueryError, match=r"unknown query 'objects_under'; named queries: adjacent, count_objects"):
+    with pytest.raises(QueryError, match=r"unknown query 'objects_under'; named queries: adjacent, changes, count_objects"):
         flat_store.select("objects_under")
     with pytest.raises(QueryError, match=r"query: error at 1:\d+"):
         flat_store.select("SELECT ?x WHER { }")
