@@ -423,9 +423,9 @@ def _write(old: TSM, tsm: TSM, report: dict[str, Any], stages: dict[str, float],
 
 
 def _drawn(room: Any) -> tuple[Any, ...]:
-    """What a scene-graph picture shows of a room: its objects' ids, labels and places, and its relations."""
+    """What a scene-graph picture shows of a room: its objects' ids, labels and places (to 10 cm), and its relations."""
     sg = room.scene_graph
-    return (room.label, tuple((o.id, o.label, o.position) for o in sg.objects),
+    return (room.label, tuple((o.id, o.label, tuple(round(v, 1) for v in o.position)) for o in sg.objects),
             tuple((r.subject, r.predicate, r.object) for r in sg.relations))
 
 

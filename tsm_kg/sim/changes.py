@@ -4,7 +4,12 @@
 in a home would: ``moved`` pieces (``across`` of them into another room),
 ``removed`` pieces taken away and ``added`` new ones. Only *leaf* pieces
 change (nothing stands on them), low enough not to block the camera (at
-most 1.2 m tall, no side over 1 m). A piece that stood on another goes onto
+most 1.2 m tall, its top at most 1.1 m, no side over 1 m). The pieces that change have labels of
+their own among the changes (no two moved or removed chairs, no added cup
+beside a moved one): the renderer gives every piece of a label the same
+colour and the same shape, so which of two identical chairs moved and
+which was taken away could not be told from any recording, and a truth
+that says so could not be scored. A piece that stood on another goes onto
 the top of a support (a table, a counter, a desk...), a floor piece onto
 free floor: clear of the walls, of the other pieces, of the doors and of
 the room's node (where the exploring robot turns on the spot). A piece
@@ -57,7 +62,7 @@ __all__ = ["DAY", "TrueChange", "second_visit", "changes_dict", "write_second_vi
            "CHANGES_VERSION", "SUPPORTS", "ADDABLE"]
 
 #: Bump when the changes or files a given house, seed and settings produce change.
-CHANGES_VERSION = "1"
+CHANGES_VERSION = "2"
 
 #: Seconds from the first visit to the second.
 DAY = 86400.0
@@ -105,7 +110,9 @@ def _is_leaf(house: House, piece: Furniture) -> bool:
 
 
 def _movable(house: House, piece: Furniture) -> bool:
-    return _is_leaf(house, piece) and piece.size[2] <= 1.2 and max(piece.size[:2]) <= 1.0 and not piece.yaw
+    # its top well below the camera's eye (1.3-1.45 m, looking down): a piece on a tall shelf is barely seen at all
+    return (_is_leaf(house, piece) and piece.size[2] <= 1.2 and piece.top <= 1.1 and max(piece.size[:2]) <= 1.0
+            and not piece.yaw)
 
 
 class _Placer:
@@ -183,46 +190,64 @@ def second_visit(house: House, *, seed: int = 0, moved: int = 5, across: int = 2
     rng = np.random.default_rng(seed)
     if across > moved:
         raise FormatError(f"across ({across}) cannot exceed moved ({moved})")
-    candidates = sorted((f for f in house.furniture if _movable(house, f)), key=lambda f: f.id)
-    if len(candidates) < moved + removed:
-        raise FormatError(f"house {house.name} has {len(candidates)} movable pieces; {moved + removed} are needed")
-    picked = [candidates[i] for i in rng.choice(len(candidates), size=moved + removed, replace=False)]
-    to_move, to_remove = picked[:moved], picked[moved:]
-    pieces = [f for f in house.furniture if f.id not in {p.id for p in to_remove}]
+    candidates = [c for c in sorted((f for f in house.furniture if _movable(house, f)), key=lambda f: f.id)]
+    order = [candidates[i] for i in rng.permutation(len(candidates))]
+    pieces = list(house.furniture)
     placer = _Placer(house, pieces, rng)
     changes: dict[str, TrueChange] = {}
     room_ids = [r.id for r in house.rooms]
-    for k, piece in enumerate(to_move):
-        other_room = k < across
+    used: set[str] = set()
+
+    def move(piece: Furniture, other_room: bool) -> bool:
         for _attempt in range(50):
             room = piece.room
             if other_room:
                 room = room_ids[int(rng.integers(len(room_ids)))]
                 if room == piece.room:
                     continue
-            spot = (placer.on_support(room, piece.size, piece.id, piece.centre if room == piece.room else None, min_move)
-                    if piece.on is not None else None)
-            if piece.on is not None and spot is not None:
+            avoid = piece.centre if room == piece.room else None
+            if piece.on is not None:
+                spot = placer.on_support(room, piece.size, piece.id, avoid, min_move)
+                if spot is None:
+                    continue
                 support, centre = spot
-            elif piece.on is None:
-                support, centre = None, placer.on_floor(room, piece.size, piece.id,
-                                                        piece.centre if room == piece.room else None, min_move)
             else:
-                continue
-            if centre is None:
-                continue
-            new = Furniture(piece.id, piece.label, room, centre, piece.size, support, piece.yaw)
-            pieces[[f.id for f in pieces].index(piece.id)] = new
+                support, centre = None, placer.on_floor(room, piece.size, piece.id, avoid, min_move)
+                if centre is None:
+                    continue
+            pieces[[f.id for f in pieces].index(piece.id)] = Furniture(piece.id, piece.label, room, centre, piece.size,
+                                                                      support, piece.yaw)
             changes[piece.id] = TrueChange(piece.id, piece.label, "moved", (piece.room, piece.centre), (room, centre))
-            break
-        else:
-            raise FormatError(f"no free spot to move {piece.id} to")
+            return True
+        return False
+
+    n_moved = 0
+    for piece in order:  # a piece with no free spot to go to is passed over for the next
+        if n_moved < moved and piece.label not in used and move(piece, n_moved < across):
+            used.add(piece.label)
+            n_moved += 1
+    to_remove = [p for p in order if p.label not in used and p.id not in changes]
+    picked_remove: list[Furniture] = []
+    for piece in to_remove:
+        if len(picked_remove) < removed and piece.label not in {p.label for p in picked_remove}:
+            picked_remove.append(piece)
+    if n_moved < moved or len(picked_remove) < removed:
+        raise FormatError(f"house {house.name} has too few movable pieces of distinct labels with room to move: "
+                          f"{n_moved} moved of {moved}, {len(picked_remove)} removed of {removed}")
+    used |= {p.label for p in picked_remove}
+    pieces[:] = [f for f in pieces if f.id not in {p.id for p in picked_remove}]
+    to_remove = picked_remove
+    picked = [p for p in house.furniture if p.label in used]
     for piece in to_remove:
         changes[piece.id] = TrueChange(piece.id, piece.label, "removed", (piece.room, piece.centre), None)
     counts: dict[str, int] = {}
     for f in house.furniture:
         counts[f.label] = counts.get(f.label, 0) + 1
-    kinds = [ADDABLE[i] for i in rng.choice(len(ADDABLE), size=added, replace=False)]
+    changed_labels = {p.label for p in picked}
+    addable = [a for a in ADDABLE if a[0] not in changed_labels]
+    if len(addable) < added:
+        raise FormatError(f"only {len(addable)} kinds of piece can be added; {added} are needed")
+    kinds = [addable[i] for i in rng.choice(len(addable), size=added, replace=False)]
     for label, size, on_top in kinds:
         for _attempt in range(50):
             room = room_ids[int(rng.integers(len(room_ids)))]
