@@ -318,3 +318,37 @@ def test_three_frames_no_node_made_again_for_what_stayed(visits):
 def test_default_params_are_the_papers():
     p = AssociationParams()
     assert (p.same_node_threshold, p.w_label, p.w_color, p.w_position) == (0.5, 0.375, 0.25, 0.375)
+
+
+# --------------------------------------------------------------------------- two updates compose
+
+
+def _untimed(tsm):
+    """The TSM with every time field set to 0: what "equal up to timestamps" compares."""
+    rooms = {}
+    for rid, room in tsm.rooms.items():
+        objs = tuple(replace(o, first_seen=0.0, last_seen=0.0, sightings=tuple(replace(s, time=0.0) for s in o.sightings))
+                     for o in room.scene_graph.objects)
+        rooms[rid] = replace(room, scene_graph=replace(room.scene_graph, objects=objs))
+    return replace(tsm, topo=replace(tsm.topo, rooms=rooms))
+
+
+def test_two_updates_compose():
+    old, looks = two_rooms()
+    # r1 sees the kitchen: the table kept, the chair's place empty; r2 sees the hall: the chair, the plant, a new lamp
+    r1_obs = {"room_1": [seen("a1", "room_1", "table", (1.0, 1.02, 0.4))]}
+    r1_ev = {"room_1_obj_3": PlaceEvidence(empty=3), "room_1_obj_7": PlaceEvidence(occupied=2)}
+    r2_obs = {"room_2": [seen("b1", "room_2", "chair", (7.0, 1.2, 0.45)), seen("b2", "room_2", "plant", (6.0, 1.05, 0.5)),
+                         seen("b3", "room_2", "lamp", (6.5, 2.0, 0.9), size=(0.3, 0.3, 1.5))]}
+    r2_ev = {"room_2_obj_1": PlaceEvidence(occupied=4)}
+    kw = dict(word_similarity=words)
+    a1 = associate(old, looks, r1_obs, r1_ev, {"room_1": T2}, old_time=T1, **kw)
+    composed = associate(a1.tsm, a1.appearances, r2_obs, r2_ev, {"room_2": T2 + 60}, **kw)
+    joint = associate(old, looks, {**r1_obs, **r2_obs}, {**r1_ev, **r2_ev}, {"room_1": T2, "room_2": T2}, old_time=T1, **kw)
+    assert outcome(a1) == {"room_1_obj_1": "kept", "room_1_obj_3": "absent"}
+    assert outcome(joint) == {"room_1_obj_1": "kept", "room_1_obj_3": "moved", "room_2_obj_1": "kept", "room_2_obj_2": "new"}
+    assert _untimed(composed.tsm) == _untimed(joint.tsm)
+    assert composed.tsm != joint.tsm  # the times do differ
+    for oid in ("room_1_obj_1", "room_1_obj_3", "room_2_obj_2"):
+        a, b = composed.appearances[oid], joint.appearances[oid]
+        assert np.array_equal(a.mean, b.mean) and np.array_equal(a.lo, b.lo) and np.array_equal(a.hist, b.hist)

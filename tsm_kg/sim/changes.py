@@ -12,7 +12,8 @@ which was taken away could not be told from any recording, and a truth
 that says so could not be scored. A piece that stood on another goes onto
 the top of a support (a table, a counter, a desk...), a floor piece onto
 free floor: clear of the walls, of the other pieces, of the doors and of
-the room's node (where the exploring robot turns on the spot). A piece
+the room's node (where the exploring robot turns on the spot), and never
+in a room narrower than 2.5 m (a corridor), whose floor the robot needs. A piece
 that moves within its room lands at least ``min_move`` metres from where it
 was. The same house and seed give the same changes.
 
@@ -58,11 +59,11 @@ import numpy as np
 from tsm_kg.errors import FormatError
 from tsm_kg.sim.house import Furniture, House, Rect, free_rects
 
-__all__ = ["DAY", "TrueChange", "second_visit", "changes_dict", "write_second_visit", "demo_second_visit",
+__all__ = ["DAY", "TrueChange", "second_visit", "changes_dict", "write_second_visit", "write_visit", "demo_second_visit",
            "CHANGES_VERSION", "SUPPORTS", "ADDABLE"]
 
 #: Bump when the changes or files a given house, seed and settings produce change.
-CHANGES_VERSION = "2"
+CHANGES_VERSION = "3"
 
 #: Seconds from the first visit to the second.
 DAY = 86400.0
@@ -85,6 +86,7 @@ _MARGIN_WALL = 0.45
 _MARGIN_PIECE = 0.35
 _MARGIN_DOOR = 1.0
 _MARGIN_NODE = 0.9
+_MIN_FLOOR_SIDE = 2.5
 
 
 @dataclass(frozen=True)
@@ -156,7 +158,10 @@ class _Placer:
                  avoid: tuple[float, float, float] | None, min_move: float) -> tuple[float, float, float] | None:
         house = self.house
         r = house.room(room)
-        rects = [q for q in free_rects(house, r)]
+        # a room narrower than this (a corridor) keeps its floor free: a piece there could block the robot's way
+        rects = [q for q in free_rects(house, r) if min(q.width, q.height) >= _MIN_FLOOR_SIDE]
+        if not rects:
+            return None
         doors = [d.position for d in house.doors_of(room)]
         for _ in range(400):
             q = rects[int(self.rng.integers(len(rects)))]
@@ -226,7 +231,9 @@ def second_visit(house: House, *, seed: int = 0, moved: int = 5, across: int = 2
         if n_moved < moved and piece.label not in used and move(piece, n_moved < across):
             used.add(piece.label)
             n_moved += 1
-    to_remove = [p for p in order if p.label not in used and p.id not in changes]
+    # what is removed must still carry nothing (a moved piece may have been put on it)
+    to_remove = [p for p in order if p.label not in used and p.id not in changes
+                 and not any(f.on == p.id for f in pieces)]
     picked_remove: list[Furniture] = []
     for piece in to_remove:
         if len(picked_remove) < removed and piece.label not in {p.label for p in picked_remove}:
@@ -302,13 +309,22 @@ def write_second_visit(house: House, out_dir: str | os.PathLike[str], *, seed: i
     ``changes.json``; every timestamp is ``offset`` seconds later than the
     renderer's own. Returns the changes.
     """
+    changed, changes = second_visit(house, seed=seed)
+    write_visit(changed, changes, out_dir, offset=offset, n_frames=n_frames, size=size, render_seed=render_seed,
+                explore_settings=explore_settings, rooms=rooms, exploration=exploration, progress=progress)
+    return changes
+
+
+def write_visit(changed: House, changes: list[TrueChange], out_dir: str | os.PathLike[str], *, offset: float = DAY,
+                n_frames: int = 48, size: tuple[int, int] = (160, 120), render_seed: int = 0, explore_settings=None,
+                rooms: bool = True, exploration: bool = True, progress: bool = False) -> None:
+    """Film an already changed house with the truth of its changes (the work of :func:`write_second_visit`)."""
     from tsm_kg.io import explog
     from tsm_kg.io.atomic import atomic_dir
     from tsm_kg.sim.explore import ExploreSettings, explore_house
     from tsm_kg.sim.render import render_house
     from tsm_kg.sim.write import truth_json
 
-    changed, changes = second_visit(house, seed=seed)
     with atomic_dir(out_dir) as tmp:
         if rooms:
             render_house(changed, tmp / "scans", n_frames=n_frames, size=size, seed=render_seed, progress=progress)
@@ -322,7 +338,6 @@ def write_second_visit(house: House, out_dir: str | os.PathLike[str], *, seed: i
                          tmp / "explore" / "trajectory.csv")
         (tmp / "truth.json").write_text(truth_json(changed), encoding="utf-8")
         (tmp / "changes.json").write_text(json.dumps(changes_dict(changes, offset), indent=1) + "\n", encoding="utf-8")
-    return changes
 
 
 #: File names of the second visit's build configurations, in the cache root.
