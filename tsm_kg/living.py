@@ -314,6 +314,8 @@ def update(
                                          **common))
         stages["split"] = time.perf_counter() - t0
 
+    _check_times(old, room_jobs, time_)
+
     t0 = time.perf_counter()
     targets = {o.id: looks.get(o.id) for r in old.rooms.values() if r.frame is CoordinateFrame.MAP
                for o in r.scene_graph.objects}
@@ -427,6 +429,20 @@ def _drawn(room: Any) -> tuple[Any, ...]:
     sg = room.scene_graph
     return (room.label, tuple((o.id, o.label, tuple(round(v, 1) for v in o.position)) for o in sg.objects),
             tuple((r.subject, r.predicate, r.object) for r in sg.relations))
+
+
+def _check_times(old: TSM, room_jobs: list[Any], time_: float | None) -> None:
+    """Fail before any perception when the recording is older than the map's latest sighting."""
+    from tsm_kg.build import _open_sequence, recording_time
+
+    latest = max((s.time for r in old.rooms.values() for o in r.scene_graph.objects for s in o.sightings), default=None)
+    if latest is None:
+        return
+    for job in room_jobs:
+        span = [time_] if time_ is not None else recording_time(_open_sequence(job))
+        if span and span[0] is not None and span[0] < latest:
+            raise UpdateError(f"room {job.room_id}: the recording's time {span[0]!r} is earlier than the map's latest "
+                              f"sighting {latest!r}; give its time with --time")
 
 
 def _report_keys() -> tuple[str, ...]:
