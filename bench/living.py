@@ -50,7 +50,11 @@ def main() -> int:
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--skip-cost", action="store_true")
+    p.add_argument("--reasoning-only", action="store_true", help="only the large-map reasoning figure")
     args = p.parse_args()
+    if args.reasoning_only:
+        _large_map_reasoning()
+        return 0
 
     from tsm_kg.build import build
     from tsm_kg.evaluate_changes import evaluate_changes, read_changes
@@ -149,7 +153,39 @@ def main() -> int:
           f"{step.region} resources) vs full materialisation {statistics.median(full) * 1000:.1f} ms: "
           f"ratio {statistics.median(inc) / statistics.median(full):.3f}")
     print(f"(first visit config {first['rooms']})")
+    _large_map_reasoning()
     return 0
+
+
+def _large_map_reasoning(rooms: int = 200, objects: int = 50, relations: int = 100) -> None:
+    """One object moved between two rooms of a large synthetic map: incremental against full reasoning."""
+    from dataclasses import replace
+
+    from kg import make_tsm
+    from tsm_kg.kg.store import TsmStore
+
+    tsm = make_tsm(rooms, objects, relations)
+    ids = list(tsm.rooms)
+    a, b = tsm.rooms[ids[0]], tsm.rooms[ids[1]]
+    moved = a.scene_graph.objects[0]
+    ra = replace(a, scene_graph=replace(a.scene_graph, objects=a.scene_graph.objects[1:], relations=tuple(
+        r for r in a.scene_graph.relations if moved.id not in (r.subject, r.object))))
+    rb = replace(b, scene_graph=replace(b.scene_graph, objects=b.scene_graph.objects + (moved,)))
+    later = replace(tsm, topo=replace(tsm.topo, rooms={**tsm.rooms, ids[0]: ra, ids[1]: rb}))
+    inc, full = [], []
+    for _ in range(3):
+        store = TsmStore.of(tsm)
+        t0 = time.perf_counter()
+        step = store.update(later)
+        inc.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        store.reason()
+        full.append(time.perf_counter() - t0)
+    n = len(store)
+    print(f"large map ({rooms} rooms, {rooms * objects} objects, {n} triples): one object moved, incremental "
+          f"{statistics.median(inc):.3f} s ({step.region} resources recomputed, {step.added} inferred triples in, "
+          f"{step.removed} out) vs full {statistics.median(full):.3f} s: ratio "
+          f"{statistics.median(inc) / statistics.median(full):.3f}")
 
 
 if __name__ == "__main__":

@@ -572,23 +572,26 @@ def _update(store: Store, name: str, added: Iterable[Triple], removed: Iterable[
         region = sorted({row["n"] for row in rows} | seeds, key=str)
         if any(isinstance(n, BlankNode) for n in region):
             region = None
-    only = "" if region is None else _values("s", [n for n in region if not isinstance(n, Literal)]) + " "
     kept = sorted(used - affected)
 
-    def triples_of(graph: NamedNode, predicates: Iterable[str]) -> bytes:
-        predicates = sorted(predicates)
-        if not predicates:
-            return b""
-        data = store.query(f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ {only}{_values('p', (f'<{p}>' for p in predicates))} "
+    def triples_of(graph: NamedNode, predicates: Iterable[str]) -> list[Triple]:
+        wanted = set(predicates)
+        if not wanted:
+            return []
+        if region is not None:
+            # a few resources: their triples straight from the store's index, subject by subject
+            return [q.triple for n in subjects for q in store.quads_for_pattern(n, None, None, graph)
+                    if q.predicate.value in wanted]
+        data = store.query(f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ {_values('p', (f'<{p}>' for p in sorted(wanted)))} "
                            f"GRAPH {graph} {{ ?s ?p ?o }} }}")
-        return data.serialize(format=RdfFormat.N_TRIPLES) or b""
+        return list(data)
 
-    old = {q.triple for q in parse(triples_of(inferred_graph, affected), format=RdfFormat.N_TRIPLES)}
+    subjects = [] if region is None else [n for n in region if not isinstance(n, Literal)]
+    old = set(triples_of(inferred_graph, affected))
     apply_delta()
     scratch = Store()
-    for data in (triples_of(asserted_graph, used), triples_of(inferred_graph, kept)):
-        if data:
-            scratch.bulk_load(data, format=RdfFormat.N_TRIPLES, lenient=True)
+    scratch.extend(Quad(t.subject, t.predicate, t.object) for t in triples_of(asserted_graph, used))
+    scratch.extend(Quad(t.subject, t.predicate, t.object) for t in triples_of(inferred_graph, kept))
     scratch.update(f"INSERT {{ GRAPH {_ASSERTED} {{ ?s ?p ?o }} }} WHERE {{ ?s ?p ?o }}")
     written = set().union(*(op.writes for op in rerun))
     _run_ops(scratch, rerun, {}, written)

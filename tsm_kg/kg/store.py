@@ -174,6 +174,12 @@ def python_value(term: Any) -> Any:
 _IRI = re.compile(r"<[^<>\"{}|^`\\\s]*>")
 
 
+def _parse_lines(lines: Iterable[bytes]) -> list[Triple]:
+    """Triples of N-Triples lines, in a fixed order."""
+    text = b"\n".join(sorted(lines))
+    return [q.triple for q in parse(text + b"\n", format=RdfFormat.N_TRIPLES)] if text else []
+
+
 class TsmStore:
     """One or many TSMs in a pyoxigraph store, queried by named query with bound terms.
 
@@ -243,10 +249,19 @@ class TsmStore:
         if tsm.name not in self._maps:
             self.add(tsm)
             return Increment(0, 0, (), None, True, 0.0)
-        graph = iris.graph_iri(tsm.name)
-        old = {q.triple for q in self._store.quads_for_pattern(None, None, None, graph)}
-        new = {q.triple for q in parse(ntriples(tsm), format=RdfFormat.N_TRIPLES)}
-        step = update_inferred(self._store, tsm.name, sorted(new - old, key=str), sorted(old - new, key=str))
+        before = self._maps[tsm.name]
+        data = ntriples(tsm)
+        if before is not None:
+            # both versions' lines come from one emitter: compare them as bytes, parse only the lines that differ
+            old_lines, new_lines = set(ntriples(before).splitlines()), set(data.splitlines())
+            removed = _parse_lines(old_lines - new_lines)
+            added = _parse_lines(new_lines - old_lines)
+        else:
+            graph = iris.graph_iri(tsm.name)
+            old = {q.triple for q in self._store.quads_for_pattern(None, None, None, graph)}
+            new = {q.triple for q in parse(data, format=RdfFormat.N_TRIPLES)}
+            added, removed = sorted(new - old, key=str), sorted(old - new, key=str)
+        step = update_inferred(self._store, tsm.name, added, removed)
         self._maps[tsm.name] = tsm
         self._id_cache = {k: v for k, v in self._id_cache.items() if k[0] != tsm.name}
         return step

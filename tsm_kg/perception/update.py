@@ -17,8 +17,7 @@ kept
 moved
     Same identity in a new place, in the same room or another: the labels
     agree (``s_label`` of eq. 22), the colours agree (``s_color`` of eqs.
-    26-27) and so does the size (the extents' sorted horizontal sides and
-    their heights). Only an old object that is *gone* can have moved: its
+    26-27) and so does the size (the extents' longest sides). Only an old object that is *gone* can have moved: its
     place was seen empty in this recording, or it was already absent. The
     pairs are assigned one to one (the Hungarian method) by the least total
     distance moved plus identity dissimilarity (``1 - s``, with ``s`` the
@@ -296,7 +295,8 @@ class PlaceEvidence:
 class VisibilityCounter:
     """The depth visibility test: per frame, did the camera see each target's place, and was it empty?
 
-    Each target is a box (its :class:`Appearance` extent). Its sample points
+    Each target is a box (its :class:`Appearance` extent, at least
+    :attr:`MIN_SIDE` a side). Its sample points
     lie in the box's upper half, where nothing but the object itself can be
     (it stands on what is below it): the centre and the four points half way
     to its side faces, at the centre's height and a quarter of the height
@@ -335,6 +335,9 @@ class VisibilityCounter:
     PlaceEvidence(empty=1, occupied=0)
     """
 
+    #: The shortest side a tested place has, metres (a thinner extent is widened about its middle).
+    MIN_SIDE = 0.1
+
     #: Sample points as fractions of the box's size from its centre.
     OFFSETS = np.array([[x, y, z] for z in (0.0, 0.25) for x, y in ((0, 0), (-0.25, -0.25), (-0.25, 0.25),
                                                                     (0.25, -0.25), (0.25, 0.25))])
@@ -347,6 +350,9 @@ class VisibilityCounter:
         if self.ids:
             lo = np.stack([targets[i].lo for i in self.ids])
             hi = np.stack([targets[i].hi for i in self.ids])
+            # an extent from a grazing view can be a sliver: test a place at least 10 cm a side about its middle
+            mid, half = (lo + hi) / 2, np.maximum((hi - lo) / 2, self.MIN_SIDE / 2)
+            lo, hi = mid - half, mid + half
         else:
             lo = hi = np.zeros((0, 3))
         self.lo, self.hi = lo, hi
@@ -478,14 +484,17 @@ def _meets(a: Appearance, b: Appearance, gate: float) -> bool:
 
 
 def _size_similarity(a: Appearance, b: Appearance) -> float:
-    """Agreement of two extents: height ratio times the ratios of the sorted horizontal sides.
+    """Agreement of two extents' sizes: the ratio of their longest sides, 10 cm added to each.
 
-    10 cm (two cells of the 5 cm grid extents are measured on) is added to each side first, so that small
-    objects, whose extents are a cell or two, are not told apart by their rounding."""
-    sa, sb = a.size + 0.1, b.size + 0.1
-    ha, hb = np.sort(sa[:2]), np.sort(sb[:2])
-    ratios = np.concatenate([np.minimum(ha, hb) / np.maximum(ha, hb), [min(sa[2], sb[2]) / max(sa[2], sb[2])]])
-    return float(np.prod(ratios))
+    Only the longest side: an extent is what the views saw of an object,
+    and a view from one side sees no depth (a chair seen face-on is 0 m
+    thick), so shorter sides tell apart partial views more than objects.
+    The 10 cm (two cells of the 5 cm grid extents are measured on) keep
+    small objects, whose extents are a cell or two, from being told apart
+    by their rounding.
+    """
+    la, lb = float(a.size.max()) + 0.1, float(b.size.max()) + 0.1
+    return min(la, lb) / max(la, lb)
 
 
 class _Matcher:
