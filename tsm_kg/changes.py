@@ -65,8 +65,9 @@ class Diff:
 
         lines = []
         for m in self.moved:
-            lines.append(f"moved: the {m['label']} ({m['object']}) from {room(old, m['from_room'])} to "
-                         f"{room(new, m['to_room'])}, {math.dist(m['from'], m['to']):.2f} m")
+            where = (f"within {room(new, m['to_room'])}" if m["from_room"] == m["to_room"] else
+                     f"from {room(old, m['from_room'])} to {room(new, m['to_room'])}")
+            lines.append(f"moved: the {m['label']} ({m['object']}) {where}, {math.dist(m['from'], m['to']):.2f} m")
         for a in self.added:
             lines.append(f"added: a {a['label']} ({a['object']}) in {room(new, a['room'])} at {at(a['position'])}")
         for r in self.removed:

@@ -84,3 +84,17 @@ def test_bad_time_is_an_argument_error(capsys):
         main(["update", "out", "c.yaml", "--time", "tuesday"])
     assert exit_info.value.code == 2
     assert "expected seconds since 1970 or an ISO date, got 'tuesday'" in capsys.readouterr().err
+
+
+def test_diff_says_within_for_a_move_inside_one_room(flat):
+    from dataclasses import replace
+
+    from tsm_kg.changes import diff
+
+    rooms = dict(flat.rooms)
+    sg = rooms["room_2"].scene_graph
+    rooms["room_2"] = replace(rooms["room_2"], scene_graph=replace(sg, objects=tuple(
+        replace(o, position=(6.0, 2.5, 0.9)) if o.id == "obj_8" else o for o in sg.objects)))
+    later = replace(flat, topo=replace(flat.topo, rooms=rooms))
+    assert diff(flat, later).sentences(flat, later) == ["moved: the lamp (obj_8) within corridor_1 (room_2), 1.00 m"]
+    assert diff(flat, later, tolerance=1.5).sentences(flat, later) == ["no changes"]
