@@ -153,7 +153,7 @@ def test_update_errors(living, tmp_path, small_inputs):
     with pytest.raises(UpdateError, match="not a build folder"):
         update(tmp_path / "nothing", small_inputs / "visit2.yaml")
     with pytest.raises(UpdateError, match=r"--time -5.0 is not a time"):
-        update(first.out_dir, small_inputs / "visit2.yaml", time_=-5.0)
+        update(first.out_dir, small_inputs / "visit2.yaml", at=-5.0)
     # updating the second visit with the first visit's recording: it is older than the map's sightings
     with pytest.raises(UpdateError, match=r"room room_1: the recording's time 0.0 is earlier than the map's latest "
                                           r"sighting 86400.0; give its time with --time"):

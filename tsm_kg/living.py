@@ -123,6 +123,29 @@ def same_topology(old: TopoMap, new: TopoMap, *, tolerance: float = 0.05) -> lis
     return out
 
 
+def _take_topology(old: TSM, cfg: Any, out: Path, target: Path, topology: bool, progress: bool, notes: list[str]
+                   ) -> tuple[TSM, Any]:
+    """The build's TSM on the configuration's topology (kept, or taken over with ``topology``), and the grid."""
+    nodes, grid, map_yaml = _topology_nodes(Path(cfg.topology))
+    differences = same_topology(old.topo, nodes)
+    map_ref = Path(os.path.relpath(map_yaml.absolute(), target.absolute())).as_posix()
+    if differences and not topology:
+        raise UpdateError(f"{cfg.topology}: the topology differs from the build {out}'s: {'; '.join(differences[:3])}"
+                          f"{' ...' if len(differences) > 3 else ''} (give --topology to take the new one)")
+    if not differences:
+        return replace(old, map=map_ref), grid
+    from tsm_kg.topology.build import build_topomap
+
+    fresh = build_topomap(cfg.topology, robot_radius=cfg.robot_radius, progress=progress, out_dir=target, name=old.name)
+    gone = [rid for rid in old.rooms if rid not in fresh.rooms and old.rooms[rid].scene_graph.objects]
+    if gone:
+        raise UpdateError(f"{cfg.topology}: the new topology has no room {gone[0]!r}, which holds objects of {out}")
+    rooms = {rid: replace(r, scene_graph=old.rooms[rid].scene_graph, frame=old.rooms[rid].frame)
+             if rid in old.rooms else r for rid, r in fresh.rooms.items()}
+    notes.append(f"took the new topology: {'; '.join(differences)}")
+    return replace(old, topo=TopoMap(rooms, dict(fresh.doors), fresh.edges), map=map_ref), grid
+
+
 def _topology_nodes(annotation_path: Path) -> tuple[TopoMap, Any, Path]:
     """The rooms and doors a topology annotation gives (no edges), its grid and its map YAML."""
     from tsm_kg.io import annotation as annotation_io
@@ -203,7 +226,7 @@ def update(
     config_path: str | os.PathLike[str],
     new_dir: str | os.PathLike[str] | None = None,
     *,
-    time_: float | None = None,
+    at: float | None = None,
     topology: bool = False,
     jobs: int | None = None,
     quiet: bool = False,
@@ -220,7 +243,7 @@ def update(
         The new recording's build configuration (FORMATS.md 5), on the same topology.
     new_dir : path-like, optional
         Where the updated build goes; ``out_dir`` itself by default, replaced atomically.
-    time_ : float, optional
+    at : float, optional
         The recording's time, seconds since 1970, for every room (default: each room's first frame's timestamp).
     topology : bool
         Accept a topology that differs from the build's and take it over.
@@ -237,19 +260,18 @@ def update(
         Any input error of the configuration or the recording; the earlier
         folders are left untouched.
     """
-    from tsm_kg.build import LabelTable, RoomJob, _check_detector, _check_perception, _known_labels, _label_table, \
-        _perception_mapping, _run_jobs, _split
+    from tsm_kg.build import LabelTable, RoomJob, _check_detector, _check_perception, _perception_mapping, _run_jobs, \
+        _split
     from tsm_kg.io import config as config_io
-    from tsm_kg.perception.pipeline import PerceptionParams
-    from tsm_kg.perception.update import PlaceEvidence, associate
+    from tsm_kg.perception.update import Appearance, PlaceEvidence, associate
 
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ConfigError(f"jobs must be a whole number >= 1, got {jobs!r}")
-    if time_ is not None:
+    if at is not None:
         from tsm_kg.model.scene import check_time
 
         try:
-            time_ = check_time(time_, "--time")
+            at = check_time(at, "--time")
         except FormatError as exc:
             raise UpdateError(str(exc)) from None
     stages: dict[str, float] = {}
@@ -269,26 +291,7 @@ def update(
     stages["config"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    nodes, grid, map_yaml = _topology_nodes(Path(cfg.topology))
-    differences = same_topology(old.topo, nodes)
-    map_ref = Path(os.path.relpath(map_yaml.absolute(), target.absolute())).as_posix()
-    if differences and not topology:
-        raise UpdateError(f"{cfg.topology}: the topology differs from the build {out}'s: {'; '.join(differences[:3])}"
-                          f"{' ...' if len(differences) > 3 else ''} (give --topology to take the new one)")
-    if differences:
-        from tsm_kg.topology.build import build_topomap
-
-        fresh = build_topomap(cfg.topology, robot_radius=cfg.robot_radius, progress=progress, out_dir=target,
-                              name=old.name)
-        gone = [rid for rid in old.rooms if rid not in fresh.rooms and old.rooms[rid].scene_graph.objects]
-        if gone:
-            raise UpdateError(f"{cfg.topology}: the new topology has no room {gone[0]!r}, which holds objects of {out}")
-        rooms = {rid: replace(r, scene_graph=old.rooms[rid].scene_graph, frame=old.rooms[rid].frame)
-                 if rid in old.rooms else r for rid, r in fresh.rooms.items()}
-        old = replace(old, topo=TopoMap(rooms, dict(fresh.doors), fresh.edges), map=map_ref)
-        notes.append(f"took the new topology: {'; '.join(differences)}")
-    else:
-        old = replace(old, map=map_ref)
+    old, grid = _take_topology(old, cfg, out, target, topology, progress, notes)
     stages["topology"] = time.perf_counter() - t0
 
     common = dict(detector=cfg.detector.name, detector_options=dict(cfg.detector.options),
@@ -314,28 +317,14 @@ def update(
                                          **common))
         stages["split"] = time.perf_counter() - t0
 
-    _check_times(old, room_jobs, time_)
+    _check_times(old, room_jobs, at)
 
     t0 = time.perf_counter()
-    targets = {o.id: looks.get(o.id) for r in old.rooms.values() if r.frame is CoordinateFrame.MAP
-               for o in r.scene_graph.objects}
-    from tsm_kg.perception.update import Appearance
-
     by_id = {o.id: o for r in old.rooms.values() for o in r.scene_graph.objects}
-    targets = {oid: a if a is not None else Appearance.guess(by_id[oid]) for oid, a in targets.items()}
-    sim = word_similarity
-    if sim is None:
-        # the build's table when it covers the labels this recording can give: no sentence model to load
-        labels = set(_known_labels(room_jobs)) | {lab for o in by_id.values() for lab, _ in o.labels} | \
-            {o.label for o in by_id.values()}
-        ignore = PerceptionParams.from_mapping(common["perception"]).ignore_set()
-        names = sorted(x for x in labels if x not in ignore)
-        pairs = {(a, b) for i, a in enumerate(names) for b in names[i + 1:]}
-        if pairs <= set(stored_labels):
-            sim = LabelTable(dict(stored_labels))
-        else:
-            sim = _label_table(names, ignore)
-            sim.table.update({k: v for k, v in stored_labels.items() if k not in sim.table})
+    # the places to look for: every object of a room in the map frame (a sequence frame cannot be compared)
+    targets = {o.id: looks.get(o.id) or Appearance.guess(o) for r in old.rooms.values()
+               if r.frame is CoordinateFrame.MAP for o in r.scene_graph.objects}
+    sim = word_similarity or _word_similarity(room_jobs, by_id.values(), common["perception"], stored_labels)
     recordings = _run_jobs(room_jobs, jobs, progress, sim, worker=partial(_observe_job, targets=targets))
     stages["perception"] = time.perf_counter() - t0
 
@@ -347,7 +336,7 @@ def update(
         rec = recordings.get(room_id)
         if rec is None:
             continue
-        if rec.start is None and time_ is None:
+        if rec.start is None and at is None:
             notes.append(f"room {room_id}: the recording gives it no frames; it is left as it was")
             continue
         if rec.frame is not CoordinateFrame.MAP:
@@ -357,7 +346,7 @@ def update(
             evidence[oid].add(ev)
         observations[room_id] = rec.observations
         relations[room_id] = rec.relations
-        times[room_id] = time_ if time_ is not None else rec.start
+        times[room_id] = at if at is not None else rec.start
         thumbnails.update({(room_id, key): img for key, img in rec.thumbnails.items()})
         entry = {k: rec.report[k] for k in _report_keys()}
         entry["frame"] = rec.frame.value
@@ -431,7 +420,30 @@ def _drawn(room: Any) -> tuple[Any, ...]:
             tuple((r.subject, r.predicate, r.object) for r in sg.relations))
 
 
-def _check_times(old: TSM, room_jobs: list[Any], time_: float | None) -> None:
+def _word_similarity(room_jobs: list[Any], objects: Any, perception: dict[str, Any],
+                     stored: dict[tuple[str, str], float]) -> Any:
+    """The word similarities of eq. 22: the build's table when it covers every label in play, else a new one.
+
+    The build's table (``appearance.json``) spares loading the sentence
+    model; a label it lacks (a detector class new to this recording) needs
+    the model, once, in this process, as the build does.
+    """
+    from tsm_kg.build import LabelTable, _known_labels, _label_table
+    from tsm_kg.perception.pipeline import PerceptionParams
+
+    objects = list(objects)
+    labels = set(_known_labels(room_jobs)) | {lab for o in objects for lab, _ in o.labels} | {o.label for o in objects}
+    ignore = PerceptionParams.from_mapping(perception).ignore_set()
+    names = sorted(x for x in labels if x not in ignore)
+    pairs = {(a, b) for i, a in enumerate(names) for b in names[i + 1:]}
+    if pairs <= set(stored):
+        return LabelTable(dict(stored))
+    table = _label_table(names, ignore)
+    table.table.update({k: v for k, v in stored.items() if k not in table.table})
+    return table
+
+
+def _check_times(old: TSM, room_jobs: list[Any], at: float | None) -> None:
     """Fail before any perception when the recording is older than the map's latest sighting."""
     from tsm_kg.build import _open_sequence, recording_time
 
@@ -439,7 +451,7 @@ def _check_times(old: TSM, room_jobs: list[Any], time_: float | None) -> None:
     if latest is None:
         return
     for job in room_jobs:
-        span = [time_] if time_ is not None else recording_time(_open_sequence(job))
+        span = [at] if at is not None else recording_time(_open_sequence(job))
         if span and span[0] is not None and span[0] < latest:
             raise UpdateError(f"room {job.room_id}: the recording's time {span[0]!r} is earlier than the map's latest "
                               f"sighting {latest!r}; give its time with --time")

@@ -105,7 +105,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _update(args: argparse.Namespace) -> int:
     from tsm_kg.living import update
 
-    run = update(args.out, args.config, args.new, time_=args.time, topology=args.topology, jobs=args.jobs,
+    run = update(args.out, args.config, args.new, at=args.time, topology=args.topology, jobs=args.jobs,
                  quiet=args.quiet, door_frames="drop" if args.drop_door_frames else "side")
     print(run.out_dir if args.quiet else run.format())
     return 0
