@@ -160,3 +160,13 @@ def test_tsm_store_update_equals_adding_the_new_map(flat, living_flat):
     assert graphs(store) == graphs(fresh)
     assert store.tsm() == later
     assert [r["label"].value for r in store.select("objects_in", room="room_3")].count("cup") == 1
+
+
+def test_tsm_store_update_when_the_topology_changes_too(flat, living_flat):
+    from tsm_kg.kg.store import TsmStore
+
+    later = replace(living_flat, topo=replace(living_flat.topo, edges=living_flat.edges[:-2]))
+    store = TsmStore.of(flat)
+    store.update(later)
+    graphs = lambda s: set(s.store.quads_for_pattern(None, None, None, None))  # noqa: E731
+    assert graphs(store) == graphs(TsmStore.of(later))

@@ -539,8 +539,9 @@ def _update(store: Store, name: str, added: Iterable[Triple], removed: Iterable[
             ) -> Increment:
     start = time.perf_counter()
     asserted_graph, inferred_graph = iris.graph_iri(name), iris.inferred_graph_iri(name)
-    added = [t for t in dict.fromkeys(added)]
-    removed = [t for t in dict.fromkeys(removed) if t not in set(added)]
+    added = list(dict.fromkeys(added))
+    both = set(added)
+    removed = [t for t in dict.fromkeys(removed) if t not in both]
     added = [t for t in added if Quad(t.subject, t.predicate, t.object, asserted_graph) not in store]
     removed = [t for t in removed if Quad(t.subject, t.predicate, t.object, asserted_graph) in store]
     ops = [op for r in chosen for op in _operations(r)]

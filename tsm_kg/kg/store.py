@@ -44,7 +44,7 @@ from pyoxigraph import (BlankNode, Literal, NamedNode, Quad, QueryBoolean, Query
 
 from tsm_kg.errors import QueryError, UnknownNodeError
 from tsm_kg.io.rdf import iris
-from tsm_kg.io.rdf.emit import double, ntriples
+from tsm_kg.io.rdf.emit import double, ntriples, room_ntriples
 from tsm_kg.kg.reason import Increment, Inference, materialize, update_inferred
 from tsm_kg.io.rdf.vocab import NS, PREFIXES, RELATION_PROPERTIES, TSM, property_for
 from tsm_kg.model import TSM as TsmModel
@@ -250,16 +250,22 @@ class TsmStore:
             self.add(tsm)
             return Increment(0, 0, (), None, True, 0.0)
         before = self._maps[tsm.name]
-        data = ntriples(tsm)
         if before is not None:
-            # both versions' lines come from one emitter: compare them as bytes, parse only the lines that differ
-            old_lines, new_lines = set(ntriples(before).splitlines()), set(data.splitlines())
+            # both versions' lines come from one emitter: compare them as bytes, parse only the lines that differ;
+            # when only some rooms changed, only their lines (and the recordings') can differ
+            if (list(before.rooms) == list(tsm.rooms) and before.topo.doors == tsm.topo.doors
+                    and before.edges == tsm.edges and before.map == tsm.map):
+                changed = [rid for rid in tsm.rooms if before.rooms[rid] != tsm.rooms[rid]]
+                old_text, new_text = room_ntriples(before, changed), room_ntriples(tsm, changed)
+            else:
+                old_text, new_text = ntriples(before), ntriples(tsm)
+            old_lines, new_lines = set(old_text.splitlines()), set(new_text.splitlines())
             removed = _parse_lines(old_lines - new_lines)
             added = _parse_lines(new_lines - old_lines)
         else:
             graph = iris.graph_iri(tsm.name)
             old = {q.triple for q in self._store.quads_for_pattern(None, None, None, graph)}
-            new = {q.triple for q in parse(data, format=RdfFormat.N_TRIPLES)}
+            new = {q.triple for q in parse(ntriples(tsm), format=RdfFormat.N_TRIPLES)}
             added, removed = sorted(new - old, key=str), sorted(old - new, key=str)
         step = update_inferred(self._store, tsm.name, added, removed)
         self._maps[tsm.name] = tsm

@@ -221,7 +221,6 @@ def _lines(tsm: TsmModel) -> Iterator[str]:
         yield f"{m} {T['hasDoor']} {d}"
         yield from _door(name, prefix, d, door, i)
     seen: Counter[tuple[str, str, str, str]] = Counter()
-    times: set[float] = set()
     for i, edge in enumerate(tsm.edges):
         key = (edge.source, edge.behavior.value, edge.target, edge.room)
         seen[key] += 1
@@ -234,14 +233,37 @@ def _lines(tsm: TsmModel) -> Iterator[str]:
         yield f"{e} {T['distance']} {_dbl(edge.distance)}"
         yield f"{e} {T['room']} {prefix}{edge.room}>"
         yield f"{e} {T['index']} {_int(i)}"
-    for room in tsm.rooms.values():
-        for obj in room.scene_graph.objects:
-            times.update(s.time for s in obj.sightings)
+    yield from _recordings(tsm, m)
+
+
+def _recordings(tsm: TsmModel, m: str) -> Iterator[str]:
+    """The map's recordings (one per sighting time), each derived into the map."""
+    T = _T
+    times = {s.time for room in tsm.rooms.values() for obj in room.scene_graph.objects for s in obj.sightings}
     for t in sorted(times):
-        rec = str(iris.recording_iri(name, t))
+        rec = str(iris.recording_iri(tsm.name, t))
         yield f"{m} {_DERIVED} {rec}"
         yield f"{rec} {_TYPE} {T['Recording']}"
         yield f"{rec} {T['time']} {_dbl(t)}"
+
+
+def room_ntriples(tsm: TsmModel, room_ids: Iterable[str]) -> bytes:
+    """The lines :func:`ntriples` writes for some rooms (their nodes, objects, histories, relations) and the recordings.
+
+    Only these lines can differ between two versions of a map whose rooms
+    (in the same order), doors, edges, name and map file agree except for
+    the rooms named: comparing them is comparing the whole
+    (:meth:`tsm_kg.kg.store.TsmStore.update`).
+    """
+    prefix = "<" + iris.map_prefix(tsm.name)
+    m = str(iris.map_iri(tsm.name))
+    wanted = set(room_ids)
+    out = []
+    for i, room in enumerate(tsm.rooms.values()):
+        if room.id in wanted:
+            out.extend(_room(prefix, f"{prefix}{room.id}>", room, i))
+    out.extend(_recordings(tsm, m))
+    return "".join(item + " .\n" for item in out).encode("utf-8")
 
 
 def _room(prefix: str, r: str, room: Room, index: int) -> Iterator[str]:
