@@ -1,88 +1,83 @@
-"""A simple detection-noise model for ScanNet-layout sequences (bench and test use only).
+"""A simple detection-noise model (bench use only): ``scannet-labels`` with misses, confusions and sloppy masks.
 
-``noisy_copy`` writes a copy of a sequence whose ``label-filt`` / ``instance-filt`` masks (what the
-``scannet-labels`` detector reads) are corrupted per frame and per object instance:
+Importing this module registers the detector backend ``noisy-scannet-labels``. It takes the
+ScanNet annotations as ``scannet-labels`` does and, per frame and per detection (seeded by the
+sequence, the frame and the instance, so runs repeat):
 
-* ``drop``: the instance is missed in that frame (its pixels go to 0 in both masks);
-* ``relabel``: the instance gets another label of the sequence's ``labels.tsv`` (a wrong class);
-* ``erode``: its mask loses a one-pixel rim (a sloppy outline).
+* ``drop``: the detection is missed;
+* ``relabel``: it comes out as another label of the sequence (a confusion), with a low score
+  (0.3-0.6) and its true label second at what is left of 1;
+* ``erode``: its mask loses a one-pixel rim (a sloppy outline, the box shrinks with it);
+* otherwise its score is drawn from 0.6-1.0 (a real detector is rarely sure).
 
-Room structure (wall, floor, ceiling) is left alone: the pipeline ignores it anyway. Colour, depth and
-poses are hard links (or copies) of the original files. The perception engineer's own noise model
-(issue 10) is meant to replace this one; until it lands, the living-map figures "with noisy
-detections" use this one, and say so.
+It runs in the build's own process only (``jobs=1``: a spawned worker would not have imported this
+module). The perception engineer's noise model (issue 10) is meant to replace it; until it lands, the
+living-map figures "with noisy detections" use this one, and say so.
 """
 
 from __future__ import annotations
 
-import os
-import shutil
-from pathlib import Path
+import hashlib
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
+
+from tsm_kg.perception.detection import FrameDetections
+from tsm_kg.perception.detectors.base import register
+from tsm_kg.perception.detectors.scannet_labels import ScanNetLabelDetector
 
 STRUCTURE = {"wall", "floor", "ceiling"}
 
 
-def _link_tree(src: Path, dst: Path) -> None:
-    dst.mkdir(parents=True, exist_ok=True)
-    for item in src.iterdir():
-        target = dst / item.name
-        if item.is_dir():
-            _link_tree(item, target)
-        else:
-            try:
-                os.link(item, target)
-            except OSError:
-                shutil.copy2(item, target)
+@register("noisy-scannet-labels")
+class NoisyLabels:
+    """``scannet-labels`` through the noise above."""
 
+    name = "noisy-scannet-labels"
 
-def noisy_copy(src: str | os.PathLike[str], dst: str | os.PathLike[str], *, drop: float = 0.15,
-               relabel: float = 0.05, erode: float = 0.3, seed: int = 0) -> Path:
-    """Copy the sequence ``src`` to ``dst`` with noisy label and instance masks; return ``dst``."""
-    import cv2
+    def __init__(self, drop: float = 0.15, relabel: float = 0.05, erode: float = 0.3, seed: int = 0) -> None:
+        self.inner = ScanNetLabelDetector()
+        self.drop, self.relabel, self.erode, self.seed = float(drop), float(relabel), float(erode), int(seed)
+        self.sequence = ""
+        self.names: list[str] = []
 
-    from tsm_kg.io.scannet import read_labels_tsv
+    def prepare(self, sequence: Any) -> None:
+        self.inner.prepare(sequence)
+        self.sequence = str(getattr(sequence, "path", ""))
+        self.names = sorted({v for v in (self.inner.label_names or {}).values() if v not in STRUCTURE})
 
-    src, dst = Path(src), Path(dst)
-    if dst.exists():
-        shutil.rmtree(dst)
-    dst.mkdir(parents=True)
-    for item in src.iterdir():
-        if item.name in ("label-filt", "instance-filt"):
-            continue
-        if item.is_dir():
-            _link_tree(item, dst / item.name)
-        else:
-            shutil.copy2(item, dst / item.name)
-    names = read_labels_tsv(src / "labels.tsv")
-    furniture = sorted(k for k, v in names.items() if v not in STRUCTURE)
-    rng = np.random.default_rng(seed)
-    (dst / "label-filt").mkdir()
-    (dst / "instance-filt").mkdir()
-    kernel = np.ones((3, 3), np.uint8)
-    for path in sorted((src / "instance-filt").glob("*.png"), key=lambda p: int(p.stem)):
-        inst = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        lab = cv2.imread(str(src / "label-filt" / path.name), cv2.IMREAD_UNCHANGED)
-        out_inst, out_lab = inst.copy(), lab.copy()
-        for k in np.unique(inst):
-            if k == 0:
+    def _rng(self, frame_index: int, instance: int | None) -> np.random.Generator:
+        key = f"{self.seed}|{self.sequence}|{frame_index}|{instance}".encode()
+        return np.random.default_rng(int.from_bytes(hashlib.sha256(key).digest()[:8], "little"))
+
+    def detect(self, frame: Any) -> FrameDetections:
+        import cv2
+
+        out = []
+        for d in self.inner.detect(frame).detections:
+            if d.label in STRUCTURE:
+                out.append(d)
                 continue
-            mask = inst == k
-            label = int(np.bincount(lab[mask]).argmax())
-            if names.get(label) in STRUCTURE:
-                continue
+            rng = self._rng(frame.index, d.instance)
             r = rng.random()
-            if r < drop:
-                out_inst[mask] = 0
-                out_lab[mask] = 0
+            if r < self.drop:
                 continue
-            if r < drop + relabel and len(furniture) > 1:
-                out_lab[mask] = rng.choice([f for f in furniture if f != label])
-            if rng.random() < erode:
-                rim = mask & ~cv2.erode(mask.astype(np.uint8), kernel).astype(bool)
-                out_inst[rim] = 0
-                out_lab[rim] = 0
-        cv2.imwrite(str(dst / "instance-filt" / path.name), out_inst)
-        cv2.imwrite(str(dst / "label-filt" / path.name), out_lab)
-    return dst
+            if r < self.drop + self.relabel and len(self.names) > 1:
+                wrong = str(rng.choice([n for n in self.names if n != d.label]))
+                score = float(rng.uniform(0.3, 0.6))
+                labels = ((wrong, score), (d.label, round(1.0 - score, 6)))
+            else:
+                labels = ((d.label, float(rng.uniform(0.6, 1.0))),)
+            mask = d.mask
+            if mask is not None and rng.random() < self.erode:
+                eroded = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+                if eroded.any():
+                    mask = eroded
+            if mask is not None:
+                ys, xs = np.nonzero(mask)
+                box = (float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1))
+            else:
+                box = d.box
+            out.append(replace(d, box=box, labels=labels, mask=mask))
+        return FrameDetections(frame.index, tuple(out))

@@ -6,9 +6,10 @@ Run: ``.venv/bin/python bench/living.py [--cache DIR] [--seeds 0 3 5] [--noise] 
    updated from a second visit per seed (:func:`tsm_kg.sim.changes.write_second_visit`: 5 moved, 2 of them
    to another room, 3 removed, 3 added) and scored per status (:mod:`tsm_kg.evaluate_changes`). Seed 0
    is the demo's; the other seeds are a held-back set the thresholds were never tuned on. ``--size``
-   renders the held-back visits at another resolution. With ``--noise``, both visits go through
-   ``bench/detection_noise.py`` first (missed, relabelled and eroded masks): a noise model of this
-   bench's own, since the perception issue's is not there yet.
+   renders the held-back visits at another resolution. With ``--noise``, both visits are detected by
+   ``bench/detection_noise.py``'s ``noisy-scannet-labels`` (15 % misses, 5 % confusions at low
+   scores, eroded masks, scores 0.6-1.0; one process): a noise model of this bench's own, since the
+   perception issue's is not there yet.
 2. **Cost.** On the demo's second visit, ``build`` of the new recording (a full rebuild of the same rooms)
    against ``update`` of the first build with it, interleaved, ``--repeat`` times each, on the same
    machine in the same run; the ratio of the medians is the figure (the issue's aim: at most 1/3).
@@ -35,10 +36,14 @@ def _scores(line_prefix: str, scores: dict) -> str:
     return f"{line_prefix}: " + ", ".join(parts) + f"; recreated {scores['recreated']}"
 
 
-def _rooms_config(path: Path, folder_of: dict[str, Path], topology: Path) -> Path:
+def _rooms_config(path: Path, folder_of: dict[str, Path], topology: Path, detector: str = "scannet-labels") -> Path:
     rooms = "".join(f"  {r}: {folder_of[r]}\n" for r in sorted(folder_of))
-    path.write_text(f"name: demo_house\ntopology: {topology}\nrooms:\n{rooms}detector: scannet-labels\n")
+    path.write_text(f"name: demo_house\ntopology: {topology}\nrooms:\n{rooms}detector: {detector}\n")
     return path
+
+
+def _detector(noise: bool, seed: int) -> str:
+    return f"{{name: noisy-scannet-labels, seed: {seed}}}" if noise else "scannet-labels"
 
 
 def main() -> int:
@@ -75,10 +80,10 @@ def main() -> int:
 
     v1_scans = {r: (cache / "demo_house_scans" / r).resolve() for r in rooms}
     if args.noise:
-        from detection_noise import noisy_copy
+        import detection_noise  # noqa: F401  (registers noisy-scannet-labels in this process)
 
-        v1_scans = {r: noisy_copy(v1_scans[r], work / "v1_scans" / r, seed=k) for k, r in enumerate(rooms)}
-    v1_config = _rooms_config(work / "v1.yaml", v1_scans, topology)
+        args.jobs = 1  # spawned workers would not know the bench's detector
+    v1_config = _rooms_config(work / "v1.yaml", v1_scans, topology, _detector(args.noise, 1))
     t0 = time.perf_counter()
     v1 = build(v1_config, work / "v1", jobs=args.jobs, quiet=True)
     print(f"first visit built in {time.perf_counter() - t0:.1f} s: "
@@ -93,11 +98,7 @@ def main() -> int:
             if not (visit / "changes.json").is_file():
                 write_second_visit(demo_house(), visit, seed=seed, size=(w, h), exploration=False)
         scans = {r: (visit / "scans" / r).resolve() for r in rooms}
-        if args.noise:
-            from detection_noise import noisy_copy
-
-            scans = {r: noisy_copy(scans[r], work / f"seed{seed}_scans" / r, seed=100 + k) for k, r in enumerate(rooms)}
-        config = _rooms_config(work / f"seed{seed}.yaml", scans, topology)
+        config = _rooms_config(work / f"seed{seed}.yaml", scans, topology, _detector(args.noise, 100 + seed))
         t0 = time.perf_counter()
         run = update(v1.out_dir, config, work / f"v2_seed{seed}", jobs=args.jobs, quiet=True)
         scores = evaluate_changes(run.tsm, read_changes(visit / "changes.json"))

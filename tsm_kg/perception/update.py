@@ -420,6 +420,9 @@ class AssociationParams:
     min_empty_frames, empty_fraction
         A place is seen empty in at least ``min_empty_frames`` frames and at
         least ``empty_fraction`` of the frames that saw it.
+    fragment_color
+        A part of a larger object of the recording agrees with it in colour at
+        least this much (or in label) to be joined to it.
     """
 
     same_node_threshold: float = 0.5
@@ -434,6 +437,7 @@ class AssociationParams:
     identity_size: float = 0.4
     min_empty_frames: int = 2
     empty_fraction: float = 0.6
+    fragment_color: float = 0.6
 
 
 @dataclass(frozen=True)
@@ -520,6 +524,16 @@ class _Matcher:
         s_pos = position_similarity(old.mean, np.maximum(np.sqrt(old.var), p.sigma_min), obs.appearance.mean)
         return p.w_label * s_label + p.w_color * s_color + p.w_position * s_pos
 
+    def fragment_of(self, host: Observation, obs: Observation, *, by_points: bool = True) -> bool:
+        """Whether ``obs`` is a part of ``host`` (see :func:`_join_fragments`); ``by_points``: and has fewer points."""
+        a, b = host.appearance, obs.appearance
+        if (by_points and obs.points > host.points) or not bool(np.all((a.lo - 0.05 <= b.mean) & (b.mean <= a.hi + 0.05))):
+            return False
+        if {lab for lab, _ in host.labels} & {lab for lab, _ in obs.labels}:
+            return True
+        return a.hist is not None and b.hist is not None and a.hist.size == b.hist.size and \
+            color_similarity(a.hist, b.hist) >= self.p.fragment_color
+
     def identity(self, obj: SceneObject, old: Appearance, obs: Observation) -> float | None:
         """The moved test: the weighted identity similarity, or ``None`` when label, colour or size disagree."""
         p = self.p
@@ -550,6 +564,38 @@ def _pool(a: Appearance, na: int, b: Appearance, nb: int) -> Appearance:
     hist = b.hist if a.hist is None else a.hist if b.hist is None else (
         a.hist + b.hist if a.hist.size == b.hist.size else b.hist)
     return Appearance(mean, var, np.minimum(a.lo, b.lo), np.maximum(a.hi, b.hi), hist)
+
+
+def _join_fragments(observations: Mapping[str, Sequence[Observation]], match: _Matcher, p: AssociationParams
+                    ) -> tuple[dict[str, list[Observation]], dict[tuple[str, str], str]]:
+    """The recording's objects with each fragment joined to the object it is part of; and fragment key -> its host's.
+
+    A fragment is an object whose centre (eq. 20 mean) lies inside the
+    extent of a larger object of the same room (grown by 5 cm) and that
+    shares a label with it (their top-k sets of eq. 22 meet) or agrees
+    with it in colour (eqs. 26-27 at least ``fragment_color``): a piece of
+    it that the pipeline kept apart, such
+    as the lower half of a tall bottle, or the frames in which a detector
+    called it something else. A cup on a table has its own colour and
+    label, and stays.
+    """
+    out: dict[str, list[Observation]] = {}
+    alias: dict[tuple[str, str], str] = {}
+    for rid, items in observations.items():
+        hosts: list[Observation] = []
+        for obs in sorted(items, key=lambda o: (-o.points, o.key)):
+            host = next((h for h in hosts if match.fragment_of(h, obs)), None)
+            if host is None:
+                hosts.append(obs)
+                continue
+            k = hosts.index(host)
+            labels = _merge_labels(host.labels, obs.labels, p.top_k)
+            hosts[k] = replace(host, labels=labels, points=host.points + obs.points,
+                               appearance=_pool(host.appearance, host.points, obs.appearance, obs.points))
+            alias[rid, obs.key] = host.key
+        order = {o.key: i for i, o in enumerate(items)}
+        out[rid] = sorted(hosts, key=lambda o: order[o.key])
+    return out, alias
 
 
 def _next_ids(old: TSM, rooms: Iterable[str]) -> dict[str, int]:
@@ -637,6 +683,10 @@ def associate(
             home[o.id] = room.id
             objects[o.id] = dated(o, room.id)
     looks = {oid: appearances.get(oid) or Appearance.guess(objects[oid]) for oid in objects}
+    observations, alias = _join_fragments(observations, match, p)
+    relations = {rid: [replace(r, subject=alias.get((rid, r.subject), r.subject),
+                               object=alias.get((rid, r.object), r.object)) for r in rels]
+                 for rid, rels in relations.items()}
     all_obs = [obs for rid in observations for obs in observations[rid]]
 
     # 1. kept: the same node in the same place (eqs. 22-28 within the gate), best pairs first
@@ -653,9 +703,20 @@ def associate(
         if oid not in kept and i not in taken:
             kept[oid] = i
             taken.add(i)
+    # an old node inside what was seen again, agreeing with it, is a part of it the first build kept apart
+    echoes: dict[str, int] = {}
+    for oid, rid in home.items():
+        if oid in kept:
+            continue
+        part = Observation(oid, rid, objects[oid].labels or ((objects[oid].label, 1.0),), objects[oid].position,
+                           objects[oid].sigma, objects[oid].points, looks[oid])
+        host = next((i for i in sorted(set(kept.values())) if all_obs[i].room == rid
+                     and match.fragment_of(all_obs[i], part, by_points=False)), None)
+        if host is not None:
+            echoes[oid] = host
 
     # 2. moved: the same identity elsewhere, for objects that are gone from their place
-    gone = [oid for oid in objects if oid not in kept and (
+    gone = [oid for oid in objects if oid not in kept and oid not in echoes and (
         evidence.get(oid, PlaceEvidence()).seen_empty(p.min_empty_frames, p.empty_fraction)
         or objects[oid].status is ObjectStatus.ABSENT)]
     free = [i for i in range(len(all_obs)) if i not in taken]
@@ -697,6 +758,15 @@ def associate(
             new_looks[oid] = _pool(looks[oid], objects[oid].points, obs.appearance, obs.points)
             changes.append(Change("kept", oid, obj.label, rid, obs.room, objects[oid].position, obj.position, obs.key))
             key_to_id[obs.room, obs.key] = oid
+            placed[rid].append(obj)
+        elif oid in echoes:
+            # seen again as part of another node: present, in its own place, with no support of its own this time
+            obs = all_obs[echoes[oid]]
+            t = times[obs.room]
+            obj = replace(obj, status=ObjectStatus.PRESENT, last_seen=t,
+                          sightings=obj.sightings + (Sighting(t, rid, obj.position),))
+            new_looks[oid] = looks[oid]
+            changes.append(Change("kept", oid, obj.label, rid, rid, objects[oid].position, obj.position, None))
             placed[rid].append(obj)
         elif oid in moved:
             obs = all_obs[moved[oid]]
