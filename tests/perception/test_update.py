@@ -352,3 +352,40 @@ def test_two_updates_compose():
     for oid in ("room_1_obj_1", "room_1_obj_3", "room_2_obj_2"):
         a, b = composed.appearances[oid], joint.appearances[oid]
         assert np.array_equal(a.mean, b.mean) and np.array_equal(a.lo, b.lo) and np.array_equal(a.hist, b.hist)
+
+
+# --------------------------------------------------------------------------- fragments
+
+
+def test_a_fragment_of_a_recorded_object_is_joined_to_it_and_a_cup_on_a_table_is_not():
+    old, looks = two_rooms()
+    table = seen("k1", "room_1", "table", (1.0, 1.0, 0.4), size=(1.0, 0.6, 0.8))
+    part = replace(seen("k2", "room_1", "table", (1.2, 1.0, 0.2), size=(0.2, 0.2, 0.3)), points=10)
+    confused = replace(seen("k3", "room_1", "sofa", (0.8, 1.0, 0.3), size=(0.2, 0.2, 0.2)), points=5)  # same colour
+    cup = replace(seen("k4", "room_1", "cup", (1.0, 1.0, 0.82), size=(0.08, 0.08, 0.1), hist=BLUE), points=5)
+    rels = [Relation("k4", "on", "k2", 0.8)]
+    r = associate(old, looks, {"room_1": [table, part, confused, cup]}, {}, {"room_1": T2},
+                  relations={"room_1": rels}, old_time=T1, word_similarity=words)
+    # the table with its two fragments is one kept node; the cup (its own label and colour) is the map's cup
+    assert outcome(r) == {"room_1_obj_1": "kept", "room_1_obj_7": "kept"}
+    _, kept = find(r.tsm, "room_1_obj_1")
+    assert kept.points == 100 + 80 + 10 + 5 and dict(kept.labels) == {"table": 1.0, "sofa": 1.0}
+    # the cup's relation to the fragment now names the table the fragment joined
+    assert [(x.subject, x.predicate, x.object) for x in r.tsm.rooms["room_1"].scene_graph.relations][0] == \
+        ("room_1_obj_7", "on", "room_1_obj_1")
+
+
+def test_an_old_node_inside_a_kept_one_is_seen_again_not_absent():
+    old, looks = two_rooms()
+    # the first build split the table: a second node, its legs, inside the first one's extent
+    legs = obj("room_1_obj_9", "table", (1.1, 1.0, 0.2))
+    kitchen = old.rooms["room_1"]
+    old = replace(old, topo=replace(old.topo, rooms={**old.rooms, "room_1": replace(kitchen, scene_graph=replace(
+        kitchen.scene_graph, objects=kitchen.scene_graph.objects + (legs,)))}))
+    looks = {**looks, "room_1_obj_1": look((1.0, 1.0, 0.4), (1.0, 0.6, 0.8)), "room_1_obj_9": look((1.1, 1.0, 0.2))}
+    obs = [seen("k1", "room_1", "table", (1.0, 1.0, 0.4), size=(1.0, 0.6, 0.8))]
+    r = associate(old, looks, {"room_1": obs}, {"room_1_obj_9": PlaceEvidence(empty=5)}, {"room_1": T2},
+                  old_time=T1, word_similarity=words)
+    assert outcome(r) == {"room_1_obj_1": "kept", "room_1_obj_9": "kept"}
+    _, part = find(r.tsm, "room_1_obj_9")
+    assert part.status is ObjectStatus.PRESENT and part.last_seen == T2 and part.position == (1.1, 1.0, 0.2)
