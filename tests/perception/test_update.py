@@ -382,7 +382,8 @@ def test_an_old_node_inside_a_kept_one_is_seen_again_not_absent():
     kitchen = old.rooms["room_1"]
     old = replace(old, topo=replace(old.topo, rooms={**old.rooms, "room_1": replace(kitchen, scene_graph=replace(
         kitchen.scene_graph, objects=kitchen.scene_graph.objects + (legs,)))}))
-    looks = {**looks, "room_1_obj_1": look((1.0, 1.0, 0.4), (1.0, 0.6, 0.8)), "room_1_obj_9": look((1.1, 1.0, 0.2))}
+    looks = {**looks, "room_1_obj_1": look((1.0, 1.0, 0.4), (1.0, 0.6, 0.8)), "room_1_obj_9": look((1.1, 1.0, 0.2)),
+             "room_1_obj_7": look((1.0, 1.0, 0.8), (0.08, 0.08, 0.1), BLUE)}  # the cup on it: not the table's colour
     obs = [seen("k1", "room_1", "table", (1.0, 1.0, 0.4), size=(1.0, 0.6, 0.8))]
     r = associate(old, looks, {"room_1": obs}, {"room_1_obj_9": PlaceEvidence(empty=5)}, {"room_1": T2},
                   old_time=T1, word_similarity=words)
