@@ -33,6 +33,14 @@ absent
     and found empty. An old object whose place was not seen keeps its status
     ("not looked at" is not absent).
 
+Fragments. The pipeline sometimes leaves one object as two nodes (the
+halves of a tall bottle; the frames a detector called it something else).
+Before the association, an object of the recording whose centre lies in a
+larger one's extent and shares a label or the colour with it is joined to
+it (:func:`_join_fragments`); after the kept test, an old node that lies
+in what was seen again and agrees with it the same way is seen again too
+(present, not absent, not made anew).
+
 The pipeline's global-graph nodes hold more than a TSM stores (the colour
 histogram, the Gaussian of eq. 20, the robust extent): :class:`Appearance`
 keeps them, a build writes them to ``appearance.json`` and the update reads
@@ -750,12 +758,13 @@ def associate(
         if oid in kept:
             obs = all_obs[kept[oid]]
             t = times[obs.room]
-            obj = replace(obj, label=_merge_labels(obj.labels, obs.labels, p.top_k)[0][0],
-                          labels=_merge_labels(obj.labels, obs.labels, p.top_k), position=tuple(obs.position),
-                          sigma=tuple(float(x) for x in np.sqrt(_pool(looks[oid], obj.points, obs.appearance, obs.points).var)),
-                          points=obj.points + obs.points, status=ObjectStatus.PRESENT, last_seen=t,
+            labels = _merge_labels(obj.labels, obs.labels, p.top_k)
+            pooled = _pool(looks[oid], obj.points, obs.appearance, obs.points)
+            obj = replace(obj, label=labels[0][0], labels=labels, position=tuple(obs.position),
+                          sigma=tuple(float(x) for x in np.sqrt(pooled.var)), points=obj.points + obs.points,
+                          status=ObjectStatus.PRESENT, last_seen=t,
                           sightings=obj.sightings + (Sighting(t, obs.room, obs.position),))
-            new_looks[oid] = _pool(looks[oid], objects[oid].points, obs.appearance, obs.points)
+            new_looks[oid] = pooled
             changes.append(Change("kept", oid, obj.label, rid, obs.room, objects[oid].position, obj.position, obs.key))
             key_to_id[obs.room, obs.key] = oid
             placed[rid].append(obj)
