@@ -390,3 +390,14 @@ def test_an_old_node_inside_a_kept_one_is_seen_again_not_absent():
     assert outcome(r) == {"room_1_obj_1": "kept", "room_1_obj_9": "kept"}
     _, part = find(r.tsm, "room_1_obj_9")
     assert part.status is ObjectStatus.PRESENT and part.last_seen == T2 and part.position == (1.1, 1.0, 0.2)
+
+
+def test_the_halves_of_a_tall_object_are_one_and_two_chairs_side_by_side_are_two():
+    old, looks = two_rooms()
+    upper = seen("h1", "room_2", "bottle", (7.0, 2.0, 0.95), size=(0.0, 0.0, 0.1))  # a grazing view: no width
+    lower = replace(seen("h2", "room_2", "bottle", (7.0, 2.0, 0.82), size=(0.08, 0.08, 0.12)), points=40)
+    left = seen("h3", "room_2", "chair", (5.0, 2.0, 0.45), size=(0.45, 0.45, 0.9))
+    right = seen("h4", "room_2", "chair", (5.46, 2.0, 0.45), size=(0.45, 0.45, 0.9))
+    r = associate(old, looks, {"room_2": [upper, lower, left, right]}, {}, {"room_2": T2}, old_time=T1,
+                  word_similarity=words)
+    assert sorted(c.label for c in r.changes if c.kind == "new") == ["bottle", "chair", "chair"]

@@ -356,11 +356,8 @@ class VisibilityCounter:
         self.tolerance = depth_tolerance
         self.near, self.far = near, far
         if self.ids:
-            lo = np.stack([targets[i].lo for i in self.ids])
-            hi = np.stack([targets[i].hi for i in self.ids])
-            # an extent from a grazing view can be a sliver: test a place at least 10 cm a side about its middle
-            mid, half = (lo + hi) / 2, np.maximum((hi - lo) / 2, self.MIN_SIDE / 2)
-            lo, hi = mid - half, mid + half
+            boxes = [_widened(targets[i], self.MIN_SIDE) for i in self.ids]
+            lo, hi = np.stack([b[0] for b in boxes]), np.stack([b[1] for b in boxes])
         else:
             lo = hi = np.zeros((0, 3))
         self.lo, self.hi = lo, hi
@@ -535,7 +532,12 @@ class _Matcher:
     def fragment_of(self, host: Observation, obs: Observation, *, by_points: bool = True) -> bool:
         """Whether ``obs`` is a part of ``host`` (see :func:`_join_fragments`); ``by_points``: and has fewer points."""
         a, b = host.appearance, obs.appearance
-        if (by_points and obs.points > host.points) or not bool(np.all((a.lo - 0.05 <= b.mean) & (b.mean <= a.hi + 0.05))):
+        if by_points and obs.points > host.points:
+            return False
+        same_label = host.labels[0][0] == obs.labels[0][0]
+        if same_label and _stacked(a, b):
+            return True
+        if not bool(np.all((a.lo - 0.05 <= b.mean) & (b.mean <= a.hi + 0.05))):
             return False
         if {lab for lab, _ in host.labels} & {lab for lab, _ in obs.labels}:
             return True
@@ -546,6 +548,9 @@ class _Matcher:
         """The moved test: the weighted identity similarity, or ``None`` when label, colour or size disagree."""
         p = self.p
         s_label = label_similarity(obj.labels or ((obj.label, 1.0),), obs.labels, self.words)
+        if obj.label == obs.label:
+            # the same best label is agreement, whatever stray labels a noisy detector added to either top-k set
+            s_label = max(s_label, min(obj.labels[0][1] if obj.labels else 1.0, obs.labels[0][1]))
         a, b = old.hist, obs.appearance.hist
         known = a is not None and b is not None and a.size == b.size
         s_color = color_similarity(a, b) if known else 1.0
@@ -553,6 +558,22 @@ class _Matcher:
         if s_label < p.identity_label or s_color < p.identity_color or s_size < p.identity_size:
             return None
         return p.w_label * s_label + p.w_color * s_color + p.w_position * s_size
+
+
+def _widened(a: Appearance, side: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """An extent at least ``side`` a side about its middle (a grazing view can leave a sliver)."""
+    mid, half = (a.lo + a.hi) / 2, np.maximum((a.hi - a.lo) / 2, side / 2)
+    return mid - half, mid + half
+
+
+def _stacked(a: Appearance, b: Appearance) -> bool:
+    """Whether two extents are one above the other: most of the smaller footprint under the larger, 5 cm apart at most."""
+    (alo, ahi), (blo, bhi) = _widened(a), _widened(b)
+    lo, hi = np.maximum(alo[:2], blo[:2]), np.minimum(ahi[:2], bhi[:2])
+    overlap = float(np.prod(np.maximum(hi - lo, 0.0)))
+    smaller = min(float(np.prod(ahi[:2] - alo[:2])), float(np.prod(bhi[:2] - blo[:2])))
+    gap = max(blo[2] - ahi[2], alo[2] - bhi[2], 0.0)
+    return overlap >= 0.5 * smaller and gap <= 0.05
 
 
 def _merge_labels(a: Sequence[tuple[str, float]], b: Sequence[tuple[str, float]], k: int) -> tuple[tuple[str, float], ...]:
@@ -581,11 +602,12 @@ def _join_fragments(observations: Mapping[str, Sequence[Observation]], match: _M
     A fragment is an object whose centre (eq. 20 mean) lies inside the
     extent of a larger object of the same room (grown by 5 cm) and that
     shares a label with it (their top-k sets of eq. 22 meet) or agrees
-    with it in colour (eqs. 26-27 at least ``fragment_color``): a piece of
-    it that the pipeline kept apart, such
-    as the lower half of a tall bottle, or the frames in which a detector
-    called it something else. A cup on a table has its own colour and
-    label, and stays.
+    with it in colour (eqs. 26-27 at least ``fragment_color``), or one with
+    the same best label right above or below it (most of the smaller
+    footprint under the larger, at most 5 cm between them): a piece of it
+    that the pipeline kept apart, such as the lower half of a tall bottle,
+    or the frames in which a detector called it something else. A cup on a
+    table has its own colour and label, and stays.
     """
     out: dict[str, list[Observation]] = {}
     alias: dict[tuple[str, str], str] = {}
