@@ -414,9 +414,14 @@ def _write(old: TSM, tsm: TSM, report: dict[str, Any], stages: dict[str, float],
 
 
 def _drawn(room: Any) -> tuple[Any, ...]:
-    """What a scene-graph picture shows of a room: its objects' ids, labels and places (to 10 cm), and its relations."""
+    """What a scene-graph picture shows of a room: its objects' ids and labels, their places, its relations.
+
+    Places count to half a metre: the picture lays the objects out by their
+    positions, and a kept object's few centimetres from one recording to the
+    next do not move it on the page (a moved one goes at least its size).
+    """
     sg = room.scene_graph
-    return (room.label, tuple((o.id, o.label, tuple(round(v, 1) for v in o.position)) for o in sg.objects),
+    return (room.label, tuple((o.id, o.label, tuple(round(2 * v) for v in o.position)) for o in sg.objects),
             tuple((r.subject, r.predicate, r.object) for r in sg.relations))
 
 
