@@ -324,8 +324,13 @@ def update(
     # the places to look for: every object of a room in the map frame (a sequence frame cannot be compared)
     targets = {o.id: looks.get(o.id) or Appearance.guess(o) for r in old.rooms.values()
                if r.frame is CoordinateFrame.MAP for o in r.scene_graph.objects}
-    sim = word_similarity or _word_similarity(room_jobs, by_id.values(), common["perception"], stored_labels)
-    recordings = _run_jobs(room_jobs, jobs, progress, sim, worker=partial(_observe_job, targets=targets))
+    sim = word_similarity or _stored_similarity(room_jobs, by_id.values(), common["perception"], stored_labels)
+    used: dict[str, Any] = {}
+    recordings = _run_jobs(room_jobs, jobs, progress, sim, worker=partial(_observe_job, targets=targets), used=used)
+    sim = used.get("word_similarity", sim)
+    if isinstance(sim, LabelTable):
+        # the old map's labels and pairs the runner's table (from the sequences' label files) may lack
+        sim.table.update({k: v for k, v in stored_labels.items() if k not in sim.table})
     stages["perception"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -425,15 +430,16 @@ def _drawn(room: Any) -> tuple[Any, ...]:
             tuple((r.subject, r.predicate, r.object) for r in sg.relations))
 
 
-def _word_similarity(room_jobs: list[Any], objects: Any, perception: dict[str, Any],
-                     stored: dict[tuple[str, str], float]) -> Any:
-    """The word similarities of eq. 22: the build's table when it covers every label in play, else a new one.
+def _stored_similarity(room_jobs: list[Any], objects: Any, perception: dict[str, Any],
+                       stored: dict[tuple[str, str], float]) -> Any:
+    """The build's word similarities of eq. 22 when they cover every label in play, else ``None``.
 
     The build's table (``appearance.json``) spares loading the sentence
-    model; a label it lacks (a detector class new to this recording) needs
-    the model, once, in this process, as the build does.
+    model. A label it lacks (a detector class new to this recording) needs
+    the model: then the job runner makes the table as the build does, while
+    its workers start.
     """
-    from tsm_kg.build import LabelTable, _known_labels, _label_table
+    from tsm_kg.build import LabelTable, _known_labels
     from tsm_kg.perception.pipeline import PerceptionParams
 
     objects = list(objects)
@@ -441,11 +447,7 @@ def _word_similarity(room_jobs: list[Any], objects: Any, perception: dict[str, A
     ignore = PerceptionParams.from_mapping(perception).ignore_set()
     names = sorted(x for x in labels if x not in ignore)
     pairs = {(a, b) for i, a in enumerate(names) for b in names[i + 1:]}
-    if pairs <= set(stored):
-        return LabelTable(dict(stored))
-    table = _label_table(names, ignore)
-    table.table.update({k: v for k, v in stored.items() if k not in table.table})
-    return table
+    return LabelTable(dict(stored)) if pairs <= set(stored) else None
 
 
 def _check_times(old: TSM, room_jobs: list[Any], at: float | None) -> None:
