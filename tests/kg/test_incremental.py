@@ -170,3 +170,14 @@ def test_tsm_store_update_when_the_topology_changes_too(flat, living_flat):
     store.update(later)
     graphs = lambda s: set(s.store.quads_for_pattern(None, None, None, None))  # noqa: E731
     assert graphs(store) == graphs(TsmStore.of(later))
+
+
+def test_a_change_of_most_of_a_large_map_is_reasoned_from_scratch(monkeypatch):
+    monkeypatch.setattr(reason, "FULL_MIN", 10)
+    triples = [Triple(n(f"cup{i}"), TSM.on, n("table")) for i in range(12)] + [Triple(n("table"), TSM.locatedIn, n("hall"))]
+    store = store_with(triples)
+    big = reason.update_inferred(store, NAME, [Triple(n(f"cup{i}"), TSM.on, n("box")) for i in range(6)],
+                                 [Triple(n(f"cup{i}"), TSM.on, n("table")) for i in range(6)])
+    assert big.full and big.region is None and inferred(store) == full(store)
+    small = reason.update_inferred(store, NAME, [Triple(n("box"), TSM.locatedIn, n("hall"))], [])
+    assert not small.full and inferred(store) == full(store)

@@ -501,6 +501,13 @@ def _values(var: str, terms: Iterable[object]) -> str:
     return f"VALUES ?{var} {{ " + " ".join(str(t) for t in terms) + " }"
 
 
+#: A change of more than this share of a map's asserted triples (on a map of at least ``FULL_MIN`` triples)
+#: is reasoned about from scratch: tracking it costs more than recomputing (a map's first update dates every
+#: object, so it touches most of them).
+FULL_SHARE = 0.25
+FULL_MIN = 2000
+
+
 def update_inferred(store: Store, name: str, added: Iterable[Triple], removed: Iterable[Triple],
                     selected: Iterable[str] | None = None) -> Increment:
     """Apply a change of map ``name``'s asserted triples and bring its inferred graph up to date incrementally.
@@ -525,8 +532,9 @@ def update_inferred(store: Store, name: str, added: Iterable[Triple], removed: I
        entered with their objects, not the house.
 
     An operation that cannot be analysed (not a plain insert over fixed
-    predicates) makes the whole inferred graph be materialised again
-    (``full``).
+    predicates), or a change of more than :data:`FULL_SHARE` of a large
+    map's triples, makes the whole inferred graph be materialised again
+    (``full``): the result is the same either way.
 
     Returns
     -------
@@ -551,12 +559,18 @@ def _update(store: Store, name: str, added: Iterable[Triple], removed: Iterable[
             store.remove(Quad(t.subject, t.predicate, t.object, asserted_graph))
         store.extend(Quad(t.subject, t.predicate, t.object, asserted_graph) for t in added)
 
-    if any(op.reads is None or op.writes is None for op in ops):
-        before = sum(1 for _ in store.quads_for_pattern(None, None, None, inferred_graph))
+    size = 0
+    if len(added) + len(removed) > FULL_SHARE * FULL_MIN:
+        rows = store.query(f"SELECT (COUNT(*) AS ?n) WHERE {{ GRAPH {asserted_graph} {{ ?s ?p ?o }} }}")
+        size = int(next(iter(rows))["n"].value)
+    large = size >= FULL_MIN and len(added) + len(removed) > FULL_SHARE * size
+    if large or any(op.reads is None or op.writes is None for op in ops):
+        before = {q.triple for q in store.quads_for_pattern(None, None, None, inferred_graph)}
         apply_delta()
         inference = _materialize(store, name, chosen)
-        new = {q.triple for q in inference.quads}
-        return Increment(len(new), before, tuple(r.name for r in chosen), None, True, time.perf_counter() - start)
+        after = {q.triple for q in inference.quads}
+        return Increment(len(after - before), len(before - after), tuple(r.name for r in chosen), None, True,
+                         time.perf_counter() - start)
     affected = _closure(ops, {t.predicate.value for t in added + removed})
     rerun = [op for op in ops if op.writes & affected]
     used = set().union(*(op.reads | op.writes for op in rerun)) if rerun else set()
