@@ -28,7 +28,9 @@ Stages, each timed in ``report.json``'s ``stages``:
     (:func:`tsm_kg.perception.roomlabel.label_rooms`); a label given in the
     annotation always wins;
 ``write``
-    ``tsm.json``, ``tsm.ttl`` and ``report.json`` into a fresh folder that
+    ``tsm.json``, ``tsm.ttl``, ``report.json`` and ``appearance.json`` (what
+    ``tsm-kg update`` compares objects by: :mod:`tsm_kg.perception.update`)
+    into a fresh folder that
     replaces ``OUT`` only when everything is written
     (:func:`tsm_kg.io.atomic.atomic_dir`): a build that fails or is killed
     leaves an earlier ``OUT`` as it was.
@@ -64,7 +66,7 @@ from tsm_kg.model import CoordinateFrame, TSM, Room, TopoMap
 __all__ = ["BuildResult", "build", "RoomJob", "LabelTable"]
 
 #: The files that mark a folder as a build (FORMATS.md 6): only such a folder is replaced without ``force``.
-BUILD_FILES = ("tsm.json", "tsm.ttl", "report.json")
+BUILD_FILES = ("tsm.json", "tsm.ttl", "report.json", "appearance.json")
 
 #: The per-room counters FORMATS.md 6 requires, in report order.
 REPORT_KEYS = ("frames", "no_pose", "blurry", "keyframes", "anchor_frames", "garbage_frames", "detections_kept",
@@ -238,7 +240,8 @@ def build(
         stages["split"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    results = _run_jobs(room_jobs, jobs, progress, word_similarity)
+    used: dict[str, Any] = {}
+    results = _run_jobs(room_jobs, jobs, progress, word_similarity, used=used)
     stages["perception"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -249,6 +252,9 @@ def build(
     rooms: dict[str, Room] = {}
     report_rooms: dict[str, Any] = {}
     thumbnails: dict[str, Any] = {}
+    appearances: dict[str, Any] = {}
+    from tsm_kg.perception.update import appearances_of
+
     for room_id, room in topo_tsm.rooms.items():
         if room_id not in results:
             rooms[room_id] = room
@@ -261,10 +267,13 @@ def build(
         graph, rep = res.graph, res.report
         thumbnails.update({oid: res.nodes.nodes[key].thumbnail for key, oid in res.ids.items()
                            if getattr(res.nodes.nodes[key], "thumbnail", None) is not None})  # fmt: skip
+        appearances.update(appearances_of(res.nodes, res.ids))  # after _assign_rooms: the final ids
         rooms[room_id] = Room(room.id, room.label, room.position, graph, rep.frame, room.label_confidence)
         entry = room_entry(res)
         if cfg.exploration is not None:
             entry["frame_ranges"] = [[a, b] for a, b in ranges.get(room_id, [])]
+        if res.recording_time is not None:
+            entry["time"] = list(res.recording_time)
         warning = abir_warning(room_id, res)
         if warning is not None:
             entry["abir_warning"] = warning
@@ -282,7 +291,9 @@ def build(
         report["split"] = split_info
     report["objects_outside"] = sum(e.get("objects_outside", 0) for e in report_rooms.values())
     report["warnings"] = warnings_
-    files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails, force=force)
+    table = used.get("word_similarity")
+    files = _write(tsm, report, stages, out, t0, grid=grid, thumbnails=thumbnails, appearances=appearances,
+                   labels=table.table if isinstance(table, LabelTable) else None, force=force)
     return BuildResult(out, tsm, report, files, notes, warnings_)
 
 
@@ -390,8 +401,16 @@ def _label_table(labels: Sequence[str], ignore: frozenset[str]) -> LabelTable:
 
 
 def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
-              word_similarity: Callable[[str, str], float] | None) -> dict[str, Any]:
-    """Run the perception of every room, in worker processes when ``jobs`` > 1."""
+              word_similarity: Callable[[str, str], float] | None,
+              worker: Callable[[RoomJob], Any] | None = None, used: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Run the perception of every room, in worker processes when ``jobs`` > 1.
+
+    ``worker`` (a picklable callable of a :class:`RoomJob`, default one room's
+    scene graph and counters) is what runs per room: ``tsm-kg update`` runs
+    its own. ``used``, when given, receives the word similarity the rooms
+    were built with (``"word_similarity"``), so that it can be kept.
+    """
+    worker = worker or _room_job
     from dataclasses import replace
 
     from tqdm import tqdm
@@ -410,9 +429,11 @@ def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
     results: dict[str, Any] = {}
     if n == 1:
         sim = similarity()
+        if used is not None:
+            used["word_similarity"] = sim
         with tqdm(total=len(room_jobs), desc="perception", unit="room", disable=not progress) as bar:
             for job in room_jobs:
-                results[job.room_id] = _room_job(replace(job, progress=progress, word_similarity=sim))
+                results[job.room_id] = worker(replace(job, progress=progress, word_similarity=sim))
                 bar.update(1)
         return results
     import multiprocessing
@@ -434,7 +455,9 @@ def _run_jobs(room_jobs: Sequence[RoomJob], jobs: int | None, progress: bool,
         # start the workers before this stage's progress bar exists
         pool.submit(os.getpid).result()
         sim = similarity()
-        futures = {pool.submit(_room_job, replace(job, word_similarity=sim)): job.room_id for job in room_jobs}
+        if used is not None:
+            used["word_similarity"] = sim
+        futures = {pool.submit(worker, replace(job, word_similarity=sim)): job.room_id for job in room_jobs}
         with tqdm(total=len(room_jobs), desc="perception", unit="room", disable=not progress) as bar:
             try:
                 for future in as_completed(futures):
@@ -496,8 +519,11 @@ def _room_job(job: RoomJob) -> Any:
 
     params = PerceptionParams.from_mapping(job.perception)
     detector = get_detector(job.detector, **job.detector_options)
-    return build_room_graph(_open_sequence(job), params, detector, progress=job.progress, room_id=job.room_id,
-                            word_similarity=job.word_similarity)  # fmt: skip
+    sequence = _open_sequence(job)
+    res = build_room_graph(sequence, params, detector, progress=job.progress, room_id=job.room_id,
+                           word_similarity=job.word_similarity)  # fmt: skip
+    res.recording_time = recording_time(sequence)
+    return res
 
 
 def _assign_rooms(results: dict[str, Any], grid: Any, annotation: Any, source: str) -> dict[str, Any]:
@@ -536,6 +562,14 @@ def abir_warning(room_id: str, res: Any) -> str | None:
     return (f"room {room_id}: ABIR ({mode}) rejected {rep.blurry} of {judged} frames as blurry "
             f"({100 * rep.blurry / judged:.0f}%); if they are sharp, set perception: {{abir_mode: {other}}} "
             f"or {{use_abir: false}} in the build configuration")
+
+
+def recording_time(sequence: ScanNetSequence) -> list[float] | None:
+    """``[first, last]`` timestamp of a sequence's frames (seconds), ``None`` for a sequence without frames."""
+    if not sequence.indices:
+        return None
+    last = len(sequence.indices) - 1
+    return [float(sequence.timestamp(0, sequence.indices[0])), float(sequence.timestamp(last, sequence.indices[last]))]
 
 
 def _open_sequence(job: RoomJob) -> ScanNetSequence:
@@ -584,7 +618,8 @@ def _label_rooms(tsm: TSM, grid: Any, notes: list[str]) -> TSM:
 
 
 def _write(tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path, t0: float, *,
-           grid: Any = None, thumbnails: dict[str, Any] | None = None, force: bool = False) -> dict[str, Path]:
+           grid: Any = None, thumbnails: dict[str, Any] | None = None, appearances: dict[str, Any] | None = None,
+           labels: dict[tuple[str, str], float] | None = None, force: bool = False) -> dict[str, Path]:
     from tsm_kg.io import tsmjson
     from tsm_kg.io.atomic import atomic_dir
     from tsm_kg.io.rdf.emit import serialize
@@ -594,6 +629,10 @@ def _write(tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path
     with atomic_dir(out, force=force, ours=BUILD_FILES) as tmp:
         (tmp / "tsm.json").write_text(tsmjson.dumps(tsm), encoding="utf-8")
         (tmp / "tsm.ttl").write_bytes(serialize(tsm, "ttl"))
+        if appearances:
+            from tsm_kg.perception.update import APPEARANCE_FILE, appearances_to_json
+
+            (tmp / APPEARANCE_FILE).write_text(appearances_to_json(appearances, labels), encoding="utf-8")
         # The pictures go into the same temporary folder, so they appear with the TSM or not at all.
         if thumbnails:
             write_thumbnails(thumbnails, tmp)

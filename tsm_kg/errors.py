@@ -85,3 +85,7 @@ class DsgError(FormatError):
 
 class OutputError(TsmError):
     """An output path cannot be written or must not be replaced: names the path and why."""
+
+
+class UpdateError(TsmError):
+    """A new recording cannot update a build (``tsm-kg update``): names the build, room, time or topology change."""

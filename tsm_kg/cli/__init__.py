@@ -38,6 +38,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "evaluate",
     "sim",
     "build",
+    "living",
     "sgg",
     "inputs",
 )

@@ -359,6 +359,8 @@ class RoomResult:
     learned: list[tuple[int, str, int, float]]
     params: PerceptionParams
     regions: dict[str, Any] = field(default_factory=dict)
+    #: ``[first, last]`` timestamps of the frames read (seconds), set by the build; None when unknown.
+    recording_time: list[float] | None = None
 
 
 def compose(nodes: GlobalSceneGraph, learned: Iterable[tuple[int, str, int, float]], params: PerceptionParams,
