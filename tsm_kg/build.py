@@ -66,7 +66,7 @@ from tsm_kg.model import CoordinateFrame, TSM, Room, TopoMap
 __all__ = ["BuildResult", "build", "RoomJob", "LabelTable"]
 
 #: The files that mark a folder as a build (FORMATS.md 6): only such a folder is replaced without ``force``.
-BUILD_FILES = ("tsm.json", "tsm.ttl", "report.json", "appearance.json")
+BUILD_FILES = ("tsm.json", "tsm.ttl", "report.json")
 
 #: The per-room counters FORMATS.md 6 requires, in report order.
 REPORT_KEYS = ("frames", "no_pose", "blurry", "keyframes", "anchor_frames", "garbage_frames", "detections_kept",

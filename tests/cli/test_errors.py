@@ -47,7 +47,7 @@ def _one_line(capsys: pytest.CaptureFixture[str], prog: str = "tsm-kg") -> str:
      "argument --robot-radius: expected a finite number >= 0 and <= 1000 (metres), got 'nan'"),
     (["plot", "tsm.json", "-o", "m.png", "--bogus"], "unrecognized arguments: --bogus"),
     (["sim", "out", "--seed", "-1"], "argument --seed: expected a whole number >= 0, got '-1'"),
-    (["sim", "out", "--layout", "castle"], "argument --layout: invalid choice: 'castle' (choose from 'demo', 'office')"),
+    (["sim", "out", "--layout", "castle"], "argument --layout: invalid choice 'castle' (demo, office or seg:NAME)"),
     (["mrpt2map", "g.gz", "-o", "m.yaml", "--free-thresh", "2"],
      "argument --free-thresh: expected a finite number >= 0 and <= 1, got '2'"),
     (["evaluate", "out", "--truth", "t.json", "--radius", "0"],

@@ -47,7 +47,7 @@ def _sim(args: argparse.Namespace) -> int:
     if args.layout.startswith("seg:"):
         from tsm_kg.sim.floorplans import case_named, write_case
 
-        for role, path in write_case(case_named(args.layout[4:]), args.out).items():
+        for role, path in write_case(case_named(args.layout[4:]), args.out, force=args.force).items():
             print(f"{role}: {path}")
         return 0
     if args.layout not in LAYOUTS:

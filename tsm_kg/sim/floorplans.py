@@ -737,14 +737,19 @@ def case_named(name: str) -> SegCase:
     return cases[name]
 
 
-def write_case(case: SegCase, out_dir: str | os.PathLike[str]) -> dict[str, Path]:
-    """Write a case as ``map.yaml`` + ``map.pgm`` (ROS map) and ``regions.png`` (its true regions, one colour each)."""
+def write_case(case: SegCase, out_dir: str | os.PathLike[str], *, force: bool = False) -> dict[str, Path]:
+    """Write a case as ``map.yaml`` + ``map.pgm`` (ROS map) and ``regions.png`` (its true regions, one colour each).
+
+    The folder is written whole, atomically (:func:`tsm_kg.io.atomic.atomic_dir`):
+    an earlier case folder there is replaced; anything else only with ``force``.
+    """
+    from tsm_kg.io.atomic import atomic_dir
     from tsm_kg.io.regions import write_regions
     from tsm_kg.io.rosmap import write_map
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     grid, truth, _ = case.draw()
-    write_map(grid, out / "map.yaml")
-    write_regions(out / "regions.png", truth)
+    with atomic_dir(out, force=force, ours=("map.yaml", "regions.png")) as tmp:
+        write_map(grid, tmp / "map.yaml")
+        write_regions(tmp / "regions.png", truth)
     return {"map": out / "map.yaml", "regions": out / "regions.png"}
