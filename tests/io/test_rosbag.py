@@ -171,6 +171,12 @@ class Recording:
         i0, t0, *_, cam0 = self.frames[0]
         k = self.log.t.index(round((t0 - T0) * 1e-9, 9))
         self.base2cam = np.linalg.inv(planar(self.log.x[k], self.log.y[k], self.log.yaw[k])) @ cam0
+        # the base pose in the map at every logged time and at every frame's time (the video runs faster
+        # than the log, and the drive turns between log rows, so a pose between them is not interpolated)
+        cam2base = np.linalg.inv(self.base2cam)
+        self.base = {T0 + round(t * 1e9): planar(x, y, yaw) for t, x, y, yaw in zip(self.log.t, self.log.x, self.log.y,
+                                                                                   self.log.yaw)}  # fmt: skip
+        self.base.update({stamp: pose @ cam2base for _, stamp, *_, pose in self.frames})
 
 
 def write_recording(rec: Recording, path: Path, kind: str, color: str, depth: str, *,
@@ -191,9 +197,8 @@ def write_recording(rec: Recording, path: Path, kind: str, color: str, depth: st
     for t in np.arange(0.0, rec.log.t[-1] + 5.0, 5.0):
         stamp = T0 + round(t * 1e9)
         w.tf("/tf", stamp, [("map", "odom", map2odom(t))])
-    for t, x, y, yaw in zip(rec.log.t, rec.log.x, rec.log.y, rec.log.yaw):
-        stamp = T0 + round(t * 1e9)
-        w.tf("/tf", stamp, [("odom", "base_link", np.linalg.inv(map2odom(t)) @ planar(x, y, yaw))])
+    for stamp, base in sorted(rec.base.items()):
+        w.tf("/tf", stamp, [("odom", "base_link", np.linalg.inv(map2odom((stamp - T0) * 1e-9)) @ base)])
     for _, stamp, jpeg, rgb, mm, _ in rec.frames:
         if color == "jpeg":
             w.compressed("/camera/color/image_raw/compressed", stamp, CAMERA, jpeg, "rgb8; jpeg compressed bgr8")
@@ -289,13 +294,13 @@ def test_trajectory_and_map_come_back(name, rec, imported):
 
     _, result = imported[name]
     log = explog.read(result.out_dir / "trajectory.csv")
-    # one row per frame: the log's rows at the frames' times
-    by_t = {round(t, 6): k for k, t in enumerate(rec.log.t)}
-    keys = [by_t[round((stamp - T0) * 1e-9, 6)] for _, stamp, *_ in rec.frames]
-    assert [round(t - T0 * 1e-9, 6) for t in log.t] == [round(rec.log.t[k], 6) for k in keys]
-    np.testing.assert_allclose(log.x, [rec.log.x[k] for k in keys], atol=1e-6)
-    np.testing.assert_allclose(log.y, [rec.log.y[k] for k in keys], atol=1e-6)
-    np.testing.assert_allclose(log.yaw, [rec.log.yaw[k] for k in keys], atol=1e-6)  # unwrapped as the log is
+    # one row per frame: the base pose at the frame's time
+    bases = [rec.base[stamp] for _, stamp, *_ in rec.frames]
+    assert [round(t - T0 * 1e-9, 6) for t in log.t] == [round((stamp - T0) * 1e-9, 6) for _, stamp, *_ in rec.frames]
+    np.testing.assert_allclose(log.x, [b[0, 3] for b in bases], atol=1e-6)
+    np.testing.assert_allclose(log.y, [b[1, 3] for b in bases], atol=1e-6)
+    yaw = np.array([np.arctan2(b[1, 0], b[0, 0]) for b in bases])
+    np.testing.assert_allclose(np.angle(np.exp(1j * (np.asarray(log.yaw) - yaw))), 0.0, atol=1e-6)
     grid = load_map(result.out_dir / "map.yaml")
     np.testing.assert_array_equal(grid.state, rec.grid.state)
     assert (grid.resolution, grid.origin) == (rec.grid.resolution, rec.grid.origin)

@@ -39,11 +39,13 @@ from pathlib import Path
 from tsm_kg.errors import SequenceError
 from tsm_kg.io.atomic import atomic_write
 from tsm_kg.io.files import MAX_COORDINATE, read_text, shown
+from tsm_kg.model.scene import MAX_TIME as _MODEL_MAX_TIME
 
 __all__ = ["ExplorationLog", "read", "write", "dumps"]
 
-#: Largest timestamp (s) a log may hold: about 32 years, far beyond any recording.
-MAX_TIME = 1e9
+#: Largest timestamp (s) a log may hold: the model's bound for times (9999-12-31 in seconds since 1970).
+#: Logs written from ROS bags (``tsm-kg import-bag``) carry seconds since 1970, about 1.7e9 now.
+MAX_TIME = _MODEL_MAX_TIME
 _REQUIRED = ("t", "x", "y")
 _OPTIONAL = ("yaw",)
 

@@ -170,12 +170,16 @@ def _str(ctx: _Ctx, value: Any) -> str:
     return value
 
 
-def _num(ctx: _Ctx, value: Any) -> float:
+def _num(ctx: _Ctx, value: Any, *, bounded: bool = True) -> float:
+    """A finite number; ``bounded`` (positions, sizes, distances) also at most MAX_COORDINATE in size.
+
+    Times (FORMATS.md 10) are seconds since 1970, past 1e9: the model checks their own range.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ctx.fail(f"expected a number, got {_kind(value)}")
     if not math.isfinite(value):
         raise ctx.fail(f"expected a finite number, got {value!r}")
-    if abs(value) > MAX_COORDINATE:
+    if bounded and abs(value) > MAX_COORDINATE:
         # positions, sizes and distances of a building; past it squares and sums could overflow
         raise ctx.fail(f"{value!r} is beyond the limit of {MAX_COORDINATE:g} (docs/limits.md)")
     return float(value)
@@ -292,7 +296,7 @@ def _time_fields(ctx: _Ctx, raw: dict[str, Any]) -> dict[str, Any]:
         out["status"] = _str(ctx.at("status"), raw["status"])
     for key in ("first_seen", "last_seen"):
         if key in raw:
-            out[key] = _num(ctx.at(key), raw[key])
+            out[key] = _num(ctx.at(key), raw[key], bounded=False)
     if "sightings" in raw:
         s_ctx = ctx.at("sightings")
         sightings = []
@@ -301,7 +305,7 @@ def _time_fields(ctx: _Ctx, raw: dict[str, Any]) -> dict[str, Any]:
             item = _dict(ictx, item)
             sightings.append(_wrap(
                 ictx, Sighting,
-                time=_num(ictx.at("time"), ictx.get(item, "time")),
+                time=_num(ictx.at("time"), ictx.get(item, "time"), bounded=False),
                 room=_str(ictx.at("room"), ictx.get(item, "room")),
                 position=_vec(ictx.at("position"), ictx.get(item, "position"), 3),
             ))
