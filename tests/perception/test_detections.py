@@ -184,16 +184,17 @@ def test_each_form_builds_the_graph_of_its_detections(room, small_inputs, tmp_pa
     from tsm_kg.perception.pipeline import build_room_graph
 
     seq = ScanNetSequence(small_inputs / "scans" / room, prefetch=0)
-    blank = set(seq.indices[::3])
+    blank = set(seq.indices[::8])  # two of 16 frames: the support rule wants each piece in two keyframe groups
     ref = Reference(blank, {"table": "zorblax", "tv": "telly_unknown"})
     write_forms(seq, ref, tmp_path)
-    want, want_report = build_room_graph(seq, detector=ref, progress=False, room_id=room, word_similarity=kit.words)
-    assert want.objects and want_report["detections_kept"] > 0
+    res = build_room_graph(seq, detector=ref, progress=False, room_id=room, word_similarity=kit.words)
+    want, want_report = res.graph, res.report
+    assert want.objects and want_report.detections_kept > 0
     for form in ("json", "coco", "png"):
         det = get_detector("detections", path=str(tmp_path / form))
-        graph, report = build_room_graph(seq, detector=det, progress=False, room_id=room, word_similarity=kit.words)
-        assert graph == want, form
-        assert report["detections_kept"] == want_report["detections_kept"]
+        got = build_room_graph(seq, detector=det, progress=False, room_id=room, word_similarity=kit.words)
+        assert got.graph == want, form
+        assert got.report.detections_kept == want_report.detections_kept
     labels = {o.label for o in want.objects}
     assert labels & {"zorblax", "telly_unknown"}  # labels the relation prior does not know are kept
 

@@ -530,6 +530,7 @@ class _ExportedRcnn:
     def make(model: Any):
         import torch
 
+        from tsm_kg.boxes import nms
         from tsm_kg.perception.detectors import torchvision_model as rcnn
 
         class Nms(torch.autograd.Function):
@@ -537,7 +538,7 @@ class _ExportedRcnn:
 
             @staticmethod
             def forward(ctx, boxes, scores, iou):  # noqa: ARG004 - torch's signature
-                return rcnn.box_nms(boxes, scores, iou)
+                return nms(boxes, scores, iou)
 
             @staticmethod
             def symbolic(g, boxes, scores, iou):
