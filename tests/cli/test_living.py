@@ -80,10 +80,10 @@ def test_errors_are_one_line(argv, message, capsys, tmp_path, monkeypatch):
 
 
 def test_bad_time_is_an_argument_error(capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["update", "out", "c.yaml", "--time", "tuesday"])
-    assert exit_info.value.code == 2
-    assert "expected seconds since 1970 or an ISO date, got 'tuesday'" in capsys.readouterr().err
+    assert main(["update", "out", "c.yaml", "--time", "tuesday"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("tsm-kg: error: argument --time: ")
+    assert "expected seconds since 1970 or an ISO date, got 'tuesday'" in err
 
 
 def test_diff_says_within_for_a_move_inside_one_room(flat):

@@ -95,4 +95,4 @@ def test_cli_auto_seal_on_a_noisy_map_keeps_every_room(tmp_path, capsys):
     assert len(tsmjson.read(out).rooms) == 8
     capsys.readouterr()
     assert main(["topology", str(topo), "--seal", "-o", str(out)]) == 2
-    assert capsys.readouterr().err == "tsm-kg: error: --seal applies to --auto\n"
+    assert capsys.readouterr().err == "tsm-kg: error: --seal, --plot and --method apply to --auto\n"
