@@ -144,6 +144,10 @@ def test_ask_keeps_one_answerer_and_stops_a_question_at_the_time_limit(monkeypat
         assert time.monotonic() - started < 10
         status, third = ask(server, "three")
         assert status == 200 and third["asked_here"] == 1 and third["pid"] != first["pid"]  # a fresh answerer
+        # The stopped answerer was sent SIGKILL; on a loaded machine it may take a moment to go.
+        deadline = time.monotonic() + 10
+        while alive(first["pid"]) and time.monotonic() < deadline:
+            time.sleep(0.05)
         assert not alive(first["pid"])
 
 
