@@ -87,7 +87,7 @@ def test_update_writes_a_build_folder(living):
 
     assert read_rdf(out / "tsm.ttl") == run.tsm
     report = json.loads((out / "report.json").read_text())
-    assert list(report["stages"]) == ["read", "config", "topology", "perception", "associate", "write"]
+    assert list(report["stages"]) == ["read", "config", "topology", "perception", "rooms", "associate", "write"]
     assert report["update"]["counts"]["moved"] == 1 and set(report["rooms"]) == {"room_1", "room_2", "room_3"}
     assert report["rooms"]["room_1"]["time"] == DAY
     new = next(c.object for c in run.changes if c.kind == "new")

@@ -334,6 +334,10 @@ def update(
     stages["perception"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    recordings = _refile(recordings, grid, cfg, at)
+    stages["rooms"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
     observations, relations, times, report_rooms = {}, {}, {}, {}
     evidence: dict[str, PlaceEvidence] = {oid: PlaceEvidence() for oid in targets}
     thumbnails: dict[str, Any] = {}
@@ -376,6 +380,36 @@ def update(
     files = _write(old, result.tsm, report, stages, out, target, t0, grid=grid, thumbnails=new_thumbs,
                    appearances=result.appearances, labels=table)
     return UpdateRun(target, result.tsm, result.changes, result.counts(), report, notes, files)
+
+
+def _refile(recordings: dict[str, Any], grid: Any, cfg: Any, at: float | None) -> dict[str, Any]:
+    """Each room's objects filed under the room whose free-space region holds them, as the build files them.
+
+    A camera in one room sees into the next through a doorway; the build moves such an object to the room
+    holding it (:mod:`tsm_kg.perception.rooms`), so the update must too, or the object would meet the wrong
+    room's nodes and be called new there (and its own place, unseen from its room, not looked at). A room
+    that only receives objects (no recording of its own) is dated by the latest of the recordings.
+    """
+    from tsm_kg.build import _assign_rooms
+    from tsm_kg.io import annotation as annotation_io
+    from tsm_kg.perception.update import refiled
+
+    mapped = {rid: rec for rid, rec in recordings.items()
+              if rec.result is not None and rec.frame is CoordinateFrame.MAP and (rec.start is not None or at is not None)}
+    if not mapped:
+        return recordings
+    assigned = _assign_rooms({rid: rec.result for rid, rec in mapped.items()}, grid,
+                             annotation_io.read(cfg.topology), str(cfg.topology))
+    starts = [rec.start for rec in mapped.values() if rec.start is not None]
+    out = dict(recordings)
+    for rid, res in assigned.items():
+        if rid in mapped:
+            out[rid] = refiled(mapped[rid], res)
+        else:
+            first = next(iter(mapped.values()))
+            out[rid] = replace(refiled(first, res), evidence={}, start=max(starts) if starts else None,
+                               report=res.report.as_dict())
+    return out
 
 
 def _write(old: TSM, tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path, target: Path, t0: float,

@@ -278,14 +278,15 @@ def visits():
     def run(rec, targets):
         return observe(rec, "room_1", targets, params=params, detector=get_detector("scannet-labels"), word_similarity=words)
 
-    first = run(_render([table, chair, box, plant], (60, 110, 160), 10.0), {})
+    first = run(_render([table, chair, box, plant], (40, 75, 110, 145, 180), 10.0), {})
     empty = TSM(TopoMap({"room_1": Room("room_1", "kitchen_1", (2.0, 1.5))}, {}), name="h")
     built = associate(empty, {}, {"room_1": first.observations}, {}, {"room_1": first.start},
                       relations={"room_1": first.relations}, word_similarity=words)
-    # a day later: the chair stands by the table, the box is gone, a backpack came; the camera's views
-    # (31 to 134 degrees, the chair's and the box's old places in two of them each) miss the plant
+    # the pipeline keeps a node seen in two frames or more (its support rule), so each view overlaps the next.
+    # A day later: the chair stands by the table, the box is gone, a backpack came; the camera's views
+    # (31 to 154 degrees, the chair's and the box's old places in two of them each) miss the plant
     moved_chair = replace(chair, centre=(0.6, 2.3, 0.45))
-    second = run(_render([table, moved_chair, plant, bag], (60, 85, 105), 86410.0), built.appearances)
+    second = run(_render([table, moved_chair, plant, bag], (60, 85, 105, 125), 86410.0), built.appearances)
     later = associate(built.tsm, built.appearances, {"room_1": second.observations}, second.evidence,
                       {"room_1": second.start}, relations={"room_1": second.relations}, word_similarity=words)
     return built, second, later

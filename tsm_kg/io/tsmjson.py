@@ -36,6 +36,7 @@ from typing import Any
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_write
 from tsm_kg.io.files import MAX_COORDINATE, MAX_JSON_BYTES, loads_json, read_text, shown
+from tsm_kg.model.scene import check_time
 from tsm_kg.model import (CoordinateFrame, TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, Sighting,
                           TopoMap)
 
@@ -181,6 +182,17 @@ def _num(ctx: _Ctx, value: Any) -> float:
     return float(value)
 
 
+def _time(ctx: _Ctx, value: Any) -> float:
+    """A time in seconds since 1970: epoch seconds (1.7e9 today) lie beyond the limit of a coordinate, so the
+    model's own time range applies (:func:`tsm_kg.model.scene.check_time`)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ctx.fail(f"expected a number, got {_kind(value)}")
+    try:
+        return check_time(value, "time")
+    except FormatError as exc:
+        raise ctx.fail(str(exc)) from None
+
+
 def _int(ctx: _Ctx, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise ctx.fail(f"expected an integer, got {_kind(value)}")
@@ -292,7 +304,7 @@ def _time_fields(ctx: _Ctx, raw: dict[str, Any]) -> dict[str, Any]:
         out["status"] = _str(ctx.at("status"), raw["status"])
     for key in ("first_seen", "last_seen"):
         if key in raw:
-            out[key] = _num(ctx.at(key), raw[key])
+            out[key] = _time(ctx.at(key), raw[key])
     if "sightings" in raw:
         s_ctx = ctx.at("sightings")
         sightings = []
@@ -301,7 +313,7 @@ def _time_fields(ctx: _Ctx, raw: dict[str, Any]) -> dict[str, Any]:
             item = _dict(ictx, item)
             sightings.append(_wrap(
                 ictx, Sighting,
-                time=_num(ictx.at("time"), ictx.get(item, "time")),
+                time=_time(ictx.at("time"), ictx.get(item, "time")),
                 room=_str(ictx.at("room"), ictx.get(item, "room")),
                 position=_vec(ictx.at("position"), ictx.get(item, "position"), 3),
             ))

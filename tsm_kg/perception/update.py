@@ -879,6 +879,9 @@ class RoomRecording:
     frame: CoordinateFrame
     report: dict[str, Any]
     thumbnails: dict[str, Any] = field(default_factory=dict)
+    #: the pipeline's :class:`~tsm_kg.perception.pipeline.RoomResult`, so that the update can file its objects
+    #: by room region as the build does (:func:`refiled`)
+    result: Any = None
 
 
 class _Watched:
@@ -928,4 +931,16 @@ def observe(sequence: Any, room_id: str, targets: Mapping[str, Appearance], *, p
     thumbs = {oid: nodes[key].thumbnail for key, oid in res.ids.items()
               if getattr(nodes[key], "thumbnail", None) is not None}
     return RoomRecording(room_id, observations_of(room_id, graph, looks), list(graph.relations), counter.evidence,
-                         watched.start, res.report.frame, res.report.as_dict(), thumbs)
+                         watched.start, res.report.frame, res.report.as_dict(), thumbs, res)
+
+
+def refiled(recording: RoomRecording, result: Any) -> RoomRecording:
+    """A room's recording with its objects as ``result`` holds them: after
+    :func:`tsm_kg.perception.rooms.assign_objects` moved objects seen through a doorway into the room whose
+    region holds them (and joined them with the same nodes there)."""
+    looks = appearances_of(result.nodes, result.ids)
+    nodes = result.nodes.nodes
+    thumbs = {oid: nodes[key].thumbnail for key, oid in result.ids.items()
+              if getattr(nodes[key], "thumbnail", None) is not None}
+    return replace(recording, room=result.room_id, observations=observations_of(result.room_id, result.graph, looks),
+                   relations=list(result.graph.relations), thumbnails=thumbs, result=result)
