@@ -8,6 +8,7 @@ import re
 import pytest
 
 from tsm_kg.kg.store import named_query, query_names
+from tsm_kg.qa.parse import CHANGES
 
 
 def pytest_configure(config):
@@ -21,6 +22,8 @@ def _no_embeddings(request, monkeypatch):
         monkeypatch.setenv("TSM_KG_EMBEDDINGS", "0")
 
 
+XSD_DOUBLE = "<http://www.w3.org/2001/XMLSchema#double>"
+NUMBER = re.compile(r"-?[0-9.]+(?:e[+-]?[0-9]+)?", re.I)
 VALUES = re.compile(r" VALUES \((?:\?\w+ ?)+\) \{ \((.*)\) \}\n")
 HEADER = re.compile(r"^# (\w+):", re.M)
 
@@ -35,9 +38,11 @@ def _check_sparql(km, sparql):
     for terms in VALUES.findall(sparql):
         for term in re.findall(r'<[^>]*>|"[^"]*"', terms):
             if term.startswith("<"):
-                assert term.startswith(iri_prefix) or term.startswith("<https://w3id.org/tsm-kg/ontology#"), term
+                assert term.startswith(iri_prefix) or term.startswith("<https://w3id.org/tsm-kg/ontology#") \
+                    or term == XSD_DOUBLE, term
             else:
-                assert term.strip('"') in labels | categories, term
+                # a change question also binds the kind of change and a time (seconds, as xsd:double)
+                assert term.strip('"') in labels | categories | set(CHANGES) or NUMBER.fullmatch(term.strip('"')), term
     # the store inserts each VALUES line right after the first "{"; taking it out gives the files back
     assert VALUES.sub("", sparql) == "\n\n".join(named_query(n) for n in names)
 

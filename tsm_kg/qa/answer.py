@@ -25,6 +25,10 @@ count                     ``count_objects``, ``count_rooms``; the seats around
 exists                    ``exists`` (ASK), ``count_rooms``
 list_rooms                ``list_rooms``
 describe                  ``describe_room``, ``describe_relations``, ``adjacent``
+changes                   ``changes`` (what moved, is new or is gone; since a
+                          time read by :mod:`tsm_kg.qa.when` against the latest
+                          recording)
+last_seen                 ``last_seen``
 ========================  ====================================================
 
 An intent is one entry of :data:`HANDLERS`; adding one (a grammar rule, a
@@ -43,9 +47,9 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from tsm_kg.errors import NoRouteError
+from tsm_kg.errors import NoRouteError, QuestionError
 from tsm_kg.model import TSM, Route
-from tsm_kg.qa import phrase
+from tsm_kg.qa import phrase, when
 from tsm_kg.qa.lexicon import ANY_OBJECT, SEATS
 from tsm_kg.qa.parse import Intent
 from tsm_kg.qa.purpose import Affordance
@@ -365,8 +369,10 @@ def _place_failure(s: Session, m: PlaceMatch) -> Answer:
 
 def _empty(intent: str) -> Any:
     """The results of a question about something the map lacks: empty, of the intent's own shape."""
+    if intent == "changes":
+        return {"moved": [], "added": [], "removed": []}
     return {"count": {"count": 0}, "exists": {"exists": False}}.get(intent, [] if intent not in (
-        "route", "distance", "describe") else None)
+        "route", "distance", "describe", "last_seen") else None)
 
 
 def _rooms_of(s: Session, words: str | None) -> tuple[str, ...] | None | Answer:
@@ -1029,6 +1035,137 @@ def answer_describe(s: Session) -> Answer:
     return s.answer(" ".join(parts), results)
 
 
+# --------------------------------------------------------------------------- a map that lives (FORMATS.md 10)
+
+
+def history_span(tsm: TSM) -> tuple[float, float] | None:
+    """The first and the latest time the map's objects were seen, or ``None`` for a map never updated."""
+    times = [t for r in tsm.rooms.values() for o in r.scene_graph.objects
+             for t in (o.first_seen, o.last_seen) if t is not None]
+    return (min(times), max(times)) if times else None
+
+
+def _xyz(row: dict[str, Any], prefix: str) -> list[float]:
+    return [float(_value(row[f"{prefix}{a}"])) for a in "XYZ"]
+
+
+def _change_lists(rows: Iterable[dict[str, Any]]) -> tuple[dict[str, list[dict[str, Any]]], list[float]]:
+    """The rows of ``changes`` as FORMATS.md 10's lists (each change once), and each change's time."""
+    out: dict[str, list[dict[str, Any]]] = {"moved": [], "added": [], "removed": []}
+    times: list[float] = []
+    seen: set[tuple[str, str, float]] = set()
+    for row in rows:
+        change, oid, t = str(_value(row["change"])), _node_id(row["object"]), float(_value(row["time"]))
+        if (change, oid, t) in seen:  # one row per room the change touched
+            continue
+        seen.add((change, oid, t))
+        label = str(_value(row["label"]))
+        if change == "moved":
+            out["moved"].append({"object": oid, "label": label, "from_room": _node_id(row["fromRoom"]),
+                                 "to_room": _node_id(row["toRoom"]), "from": _xyz(row, "from"), "to": _xyz(row, "to")})
+        else:
+            out[change].append({"object": oid, "label": label, "room": _node_id(row["toRoom"]),
+                                "position": _xyz(row, "to")})
+        times.append(t)
+    return out, times
+
+
+def _said_changes(s: Session, lists: dict[str, list[dict[str, Any]]]) -> list[str]:
+    parts = []
+    for m in lists["moved"]:
+        d = math.dist(m["from"], m["to"])
+        way = (f"within {s.label(m['to_room'])}" if m["from_room"] == m["to_room"]
+               else f"from {s.label(m['from_room'])} to {s.label(m['to_room'])}")
+        parts.append(f"the {phrase.word(m['label'])} ({m['object']}) moved {way} ({d:.1f} m)")
+    for a in lists["added"]:
+        parts.append(f"a {phrase.word(a['label'])} ({a['object']}) is new in {s.label(a['room'])}")
+    for r in lists["removed"]:
+        parts.append(f"the {phrase.word(r['label'])} ({r['object']}) is gone from {s.label(r['room'])}")
+    return parts
+
+
+_NOTHING = {None: "changed", "moved": "moved", "added": "is new", "removed": "is gone"}
+
+
+def answer_changes(s: Session) -> Answer:
+    intent = s.intent
+    rooms = _rooms_of(s, intent.room)
+    if isinstance(rooms, Answer):
+        return rooms
+    label = None
+    if intent.object is not None:
+        m = s.thing(intent.object)
+        if not m.found:
+            return _object_failure(s, m)
+        label = m.label
+        rooms = _restrict(m.rooms, rooms)
+    span = history_span(s.tsm)
+    since: float | None = None
+    if intent.since is not None:
+        try:
+            since = when.since(intent.since, span[1] if span is not None else 0.0)
+        except QuestionError as exc:
+            return s.unknown(f"{exc}.")
+    elif label is not None and span is not None:
+        since = span[0]  # "has the sofa moved": over every recording, not only the latest
+    rows = s.select_in("changes", rooms, change=intent.change, label=label, since=since)
+    lists, times = _change_lists(rows)
+    where = _in_rooms(s, rooms)
+    if span is None:
+        return s.answer("This map has no history: it was built from one recording and never updated "
+                        "(tsm-kg update), so I know of no changes.", lists)
+    if since is None:
+        period = f"at the latest recording ({when.stamp(span[1])})"
+    elif intent.since is None:
+        period = f"since the first recording ({when.stamp(span[0])})"
+    else:
+        period = f"since {when.stamp(since)}"
+    parts = _said_changes(s, lists)
+    if label is not None and intent.change == "moved":
+        name = phrase.word(label)
+        if lists["moved"]:
+            return s.answer(f"Yes: {'; '.join(parts)}, {period}.", lists)
+        return s.answer(f"No, I have seen no {name}{where} move {period}.", lists)
+    if not parts:
+        thing = f"no {phrase.word(label)}" if label is not None else "nothing"
+        return s.answer(f"{thing.capitalize()}{where} {_NOTHING[intent.change]} {period}.", lists)
+    dated = f" (found {when.stamp(times[0])})" if since is not None and len(set(times)) == 1 else ""
+    if since is not None and len(set(times)) > 1:
+        parts = [f"{p} ({when.stamp(t)})" for p, t in zip(parts, times)]
+    return s.answer(f"{period[0].upper()}{period[1:]}{where}{dated}: {'; '.join(parts)}.", lists)
+
+
+def answer_last_seen(s: Session) -> Answer:
+    intent = s.intent
+    assert intent.object is not None
+    m = s.thing(intent.object)
+    if not m.found:
+        return _object_failure(s, m)
+    assert m.label is not None
+    rows = [r for r in s.select("last_seen", label=m.label) if m.rooms is None or _node_id(r["room"]) in m.rooms]
+    name = phrase.word(m.label)
+    if not rows:
+        return s.answer(f"I know of no {name}{_in_rooms(s, m.rooms)} in this map.", None)
+    seen = [(_node_id(r["object"]), _node_id(r["room"]), float(_value(r["time"])) if "time" in r else None,
+             str(_value(r["status"]))) for r in rows]
+    oid, room, t, status = seen[0]
+    results = {"object": oid, "room": room, "time": t}
+    if t is None:
+        text = (f"The {name} ({oid}) is in {s.named(room)}; this map was never updated, so it keeps no times of "
+                f"when I saw it.")
+        return s.answer(text, results)
+    text = f"I last saw the {name} ({oid}) in {s.named(room)} at {when.stamp(t)}."
+    if status == "absent":
+        text += " Its place was empty when I looked again."
+    elif status == "moved":
+        text += " It had moved there."
+    others = [f"{o} in {s.label(r)} at {when.stamp(x)}" for o, r, x, _ in seen[1:4] if x is not None]
+    if others:
+        more = f" (and {len(seen) - 4} more)" if len(seen) > 4 else ""
+        text += f" Other {phrase.plural(m.label, 2)}: {phrase.join(others)}{more}."
+    return s.answer(text, results)
+
+
 def answer_unknown(s: Session) -> Answer:
     # a few distinct words are enough for a hint, and keep a flood of text cheap
     text = s.intent.text
@@ -1054,5 +1191,7 @@ HANDLERS: dict[str, Callable[[Session], Answer]] = {
     "exists": answer_exists,
     "list_rooms": answer_list_rooms,
     "describe": answer_describe,
+    "changes": answer_changes,
+    "last_seen": answer_last_seen,
     "unknown": answer_unknown,
 }

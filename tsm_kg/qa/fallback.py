@@ -423,6 +423,17 @@ def fill(name: str, text: str, spans: list[Span], names: PlaceNames | None = Non
             slots["room"] = places[-1].words
         else:
             missing = "which room"
+    elif name == "last_seen":
+        if things:
+            slots["object"] = things[0].words
+        else:
+            missing = "what"
+    elif name == "changes":
+        # the kind of change and the time are the grammar's to read; by meaning, every change of the room or object
+        if places:
+            slots["room"] = places[-1].words
+        if things:
+            slots["object"] = things[0].words
     if missing is not None:
         return None
     return Intent(name, text=text, via="fallback", **slots)

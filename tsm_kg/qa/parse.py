@@ -15,9 +15,11 @@ job of :mod:`tsm_kg.qa.resolve`.
 Examples
 --------
 >>> parse("How do I get to Bedroom 2?")
-Intent(name='route', target='bedroom 2', source=None, room=None, object=None, predicate=None, category=None, subject=None, purpose=None)
+Intent(name='route', target='bedroom 2', source=None, room=None, object=None, predicate=None, category=None, subject=None, purpose=None, change=None, since=None)
 >>> parse("what's on the nightstand in bedroom_2").slots()
 {'room': 'bedroom_2', 'object': 'nightstand'}
+>>> parse("What's gone from the living room since yesterday?").slots()
+{'room': 'living room', 'change': 'removed', 'since': 'yesterday'}
 >>> parse("Hmm, the colour of money?").name
 'unknown'
 """
@@ -45,13 +47,18 @@ INTENTS: tuple[str, ...] = (
     "relation",
     "list_rooms",
     "describe",
+    "changes",
+    "last_seen",
     "unknown",
 )
+
+#: The kinds of change a ``changes`` question may ask for (FORMATS.md 10's lists: moved, added, removed).
+CHANGES: tuple[str, ...] = ("moved", "added", "removed")
 
 #: Spatial relations the grammar can name, as scene-graph predicate names.
 PREDICATES: tuple[str, ...] = ("next_to", "near", "under", "below", "above", "behind", "in_front_of")
 
-_SLOTS = ("target", "source", "room", "object", "predicate", "category", "subject", "purpose")
+_SLOTS = ("target", "source", "room", "object", "predicate", "category", "subject", "purpose", "change", "since")
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,6 +87,13 @@ class Intent:
     purpose : str or None
         What someone wants to do, as said (``"sleep"``, ``"sit at"``), for
         :mod:`tsm_kg.qa.purpose`.
+    change : str or None
+        For ``changes``: the kind of change asked for, one of :data:`CHANGES`
+        (``None``: every kind).
+    since : str or None
+        For ``changes``: since when, as said (``"yesterday"``, ``"2024_12_16"``,
+        ``"last two days"``), read by :mod:`tsm_kg.qa.when`; ``None``: what the
+        latest recording found.
     text : str
         The normalised question the grammar saw.
     reason : str or None
@@ -98,6 +112,8 @@ class Intent:
     category: str | None = None
     subject: str | None = None
     purpose: str | None = None
+    change: str | None = None
+    since: str | None = None
     text: str = field(default="", repr=False, compare=False)
     reason: str | None = field(default=None, repr=False, compare=False)
     via: str = field(default="grammar", repr=False, compare=False)
@@ -105,6 +121,8 @@ class Intent:
     def __post_init__(self) -> None:
         if self.name not in INTENTS:
             raise ValueError(f"unknown intent {self.name!r}; expected one of {INTENTS}")
+        if self.change is not None and self.change not in CHANGES:
+            raise ValueError(f"unknown change {self.change!r}; expected one of {CHANGES}")
 
     def slots(self) -> dict[str, str]:
         """The slots that are set, by name."""
@@ -133,6 +151,17 @@ _CONTRACTIONS: tuple[tuple[re.Pattern[str], str], ...] = tuple(
         (r"'s\b", ""),
     )
 )
+
+# An ISO date (and time) said in a question stays one word for the grammar: "2024-12-16t09:30z" ->
+# "2024_12_16t09_30z" (tsm_kg.qa.when reads it back); punctuation would split it otherwise.
+_ISO = re.compile(r"\b(\d{4})-(\d{2})-(\d{2})(?:[t ](\d{2}):(\d{2})(?::(\d{2}))?(?:\.\d+)?)?(z)?\b")
+
+
+def _iso_word(m: re.Match[str]) -> str:
+    date = "_".join(m.group(i) for i in (1, 2, 3))
+    clock = "_".join(g for g in (m.group(4), m.group(5), m.group(6)) if g)
+    return date + (f"t{clock}" if clock else "") + (m.group(7) or "")
+
 
 # Whole phrases that mean the current room.
 _HERE = re.compile(
@@ -190,6 +219,7 @@ def normalise(question: str) -> str:
     text = re.sub(r"[\u2018\u2019\u02bc`\u00b4]", "'", text)
     for pattern, repl in _CONTRACTIONS:
         text = pattern.sub(repl, text)
+    text = _ISO.sub(_iso_word, text)
     text = re.sub(r"[^a-z0-9_]+", " ", text)
     text = _HERE.sub("here", " ".join(text.split()))
     text = _SHORTHAND.sub(lambda m: _SHORT[m.group(0)], text)
@@ -288,6 +318,13 @@ def _intent(name: str) -> Any:
     return method
 
 
+def _change(kind: str | None) -> Any:
+    def method(self: Any, children: list[Any]) -> Intent:
+        return Intent("changes", change=kind, **dict(children))
+
+    return method
+
+
 def _transformer_class() -> type:
     from lark import Transformer
 
@@ -301,6 +338,13 @@ def _transformer_class() -> type:
         "subject": _slot("subject"),
         "purpose": _slot("purpose"),
         "on_support": lambda self, children: ("predicate", "on"),
+        "since": _slot("since"),
+        "since_last": lambda self, children: ("since", "last " + children[0]),
+        "since_yesterday": lambda self, children: ("since", "yesterday"),
+        "since_today": lambda self, children: ("since", "today"),
+        "changes_added": _change("added"),
+        "changes_removed": _change("removed"),
+        "changes_moved": _change("moved"),
         "start": lambda self, children: children[0],
     }
     namespace.update({p: _predicate(p) for p in PREDICATES})

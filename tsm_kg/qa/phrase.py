@@ -190,4 +190,10 @@ def restate(intent: object) -> str:
         return f"which {get('category') or 'rooms'} there are"
     if name == "describe":
         return f"what {get('room')} is like"
+    if name == "changes":
+        kind = {"moved": "moved", "added": "is new", "removed": "is gone"}.get(get("change") or "", "changed")
+        since = f" since {get('since')}" if get("since") else ""
+        return f"whether the {thing} {kind}{since}" if thing else f"what {kind}{room}{since}"
+    if name == "last_seen":
+        return f"where and when the {thing} was last seen"
     return name
