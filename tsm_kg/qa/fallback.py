@@ -50,7 +50,7 @@ INTENT_THRESHOLD = 0.6
 #: Chat spellings of question words, put right before the grammar's second try.
 SPELLINGS = {
     "hw": "how", "hws": "how is", "wat": "what", "wht": "what", "wot": "what", "wut": "what", "whr": "where",
-    "wer": "where", "wich": "which", "whch": "which", "r": "are", "u": "you", "ur": "your", "teh": "the",
+    "wer": "where", "wher": "where", "wich": "which", "whch": "which", "r": "are", "u": "you", "ur": "your", "teh": "the",
     "hom": "how", "hwo": "how", "waht": "what", "whta": "what", "wehre": "where", "whre": "where", "thr": "there",
     "dont": "do not", "cant": "can not", "im": "i am", "ive": "i have", "id": "i would", "plz": "please",
 }
