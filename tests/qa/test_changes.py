@@ -228,7 +228,8 @@ def test_held_back_change_questions(living_km):
     assert (len(items) - len(wrong)) / len(items) >= HELD_BACK_TARGET
 
 
-#: The first run of the final grammar read all 26 right; the target leaves room for two misses.
+#: The first run read all 26 right; one rule was then taken out ("where did I leave my cup" is the qa area's
+#: where question, in its own held-back set), so 25 of 26 are; the target leaves room for one more miss.
 HELD_BACK_TARGET = 0.9
 
 
