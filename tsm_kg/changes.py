@@ -34,7 +34,7 @@ from typing import Any
 
 from tsm_kg.model import TSM, ObjectStatus, SceneObject
 
-__all__ = ["Diff", "diff", "DEFAULT_TOLERANCE"]
+__all__ = ["Diff", "diff", "latest_changes", "DEFAULT_TOLERANCE"]
 
 #: Metres an object may shift between two versions and still count as in place.
 DEFAULT_TOLERANCE = 0.3
@@ -95,4 +95,48 @@ def diff(old: TSM, new: TSM, *, tolerance: float = DEFAULT_TOLERANCE) -> Diff:
     for oid in sorted(set(a) - set(b)):
         room, o = a[oid]
         out.removed.append({"object": oid, "label": o.label, "room": room, "position": list(o.position)})
+    return out
+
+
+def latest_changes(tsm: TSM, *, tolerance: float = DEFAULT_TOLERANCE) -> Diff:
+    """The changes the latest recording of each room found, read from one map's own history.
+
+    The same rule as ``queries/changes.rq`` with no ``?since`` (its answers and these lists are compared in
+    the tests), for the pictures and the report page, which draw without a store: a *move* is two
+    consecutive sightings in different rooms or more than ``tolerance`` apart, the later one at the latest
+    recording of the room that lists the object now; an *addition* an object first seen then, after its
+    room's first recording; a *removal* an absent object. A map never updated has none.
+
+    >>> from tsm_kg.model import TSM, TopoMap, Room, SceneGraph, SceneObject, Sighting
+    >>> cup = SceneObject("cup_1", "cup", (5.5, 1.0, 0.8), status="moved",
+    ...                   sightings=(Sighting(0.0, "room_1", (1.0, 1.0, 0.8)), Sighting(9.0, "room_2", (5.5, 1.0, 0.8))))
+    >>> tv = SceneObject("tv_1", "tv", (5.0, 1.0, 1.0), sightings=(Sighting(0.0, "room_2", (5.0, 1.0, 1.0)),))
+    >>> m = TSM(TopoMap({"room_1": Room("room_1", "kitchen_1", (1.0, 1.0)),
+    ...                  "room_2": Room("room_2", "hall_1", (5.0, 1.0), SceneGraph((cup, tv)))}, {}))
+    >>> [(c["object"], c["from_room"], c["to_room"]) for c in latest_changes(m).moved], latest_changes(m).added
+    ([('cup_1', 'room_1', 'room_2')], [])
+    """
+    first: dict[str, float] = {}
+    latest: dict[str, float] = {}
+    for room in tsm.rooms.values():
+        for o in room.scene_graph.objects:
+            for sg in o.sightings:
+                first[sg.room] = min(first.get(sg.room, sg.time), sg.time)
+                latest[sg.room] = max(latest.get(sg.room, sg.time), sg.time)
+    out = Diff()
+    for room in tsm.rooms.values():
+        if room.id not in latest:
+            continue
+        for o in room.scene_graph.objects:
+            if o.status is ObjectStatus.ABSENT:
+                out.removed.append({"object": o.id, "label": o.label, "room": room.id, "position": list(o.position)})
+                continue
+            for a, b in zip(o.sightings, o.sightings[1:]):
+                if b.time >= latest[room.id] and (a.room != b.room or math.dist(a.position[:2], b.position[:2]) > tolerance):
+                    out.moved.append({"object": o.id, "label": o.label, "from_room": a.room, "to_room": room.id,
+                                      "from": list(a.position), "to": list(b.position)})
+            if o.first_seen is not None and o.first_seen > first[room.id] and o.first_seen >= latest[room.id]:
+                out.added.append({"object": o.id, "label": o.label, "room": room.id, "position": list(o.position)})
+    for lst in (out.moved, out.added, out.removed):
+        lst.sort(key=lambda c: c["object"])
     return out

@@ -12,7 +12,13 @@ Steps, each printed as it finishes:
    ``report.json``, ``map.png``, ``scene_graphs/`` and ``index.html`` go to
    the output folder, atomically;
 3. evaluate the build against the ground truth (:mod:`tsm_kg.evaluate`);
-4. print routes with their text and answer a handful of questions.
+4. print routes with their text and answer a handful of questions;
+5. with ``update=True`` (``tsm-kg demo --update``): render the house a day
+   later with its seeded changes (:func:`tsm_kg.sim.changes.demo_second_visit`:
+   5 pieces moved, 2 of them to another room, 3 removed, 3 added), update the
+   build with it (:func:`tsm_kg.living.update`, in place), score the changes
+   found against the truth (:mod:`tsm_kg.evaluate_changes`) and answer the
+   change questions.
 
 """
 
@@ -43,6 +49,18 @@ DEMO_QUESTIONS = (
 )
 
 
+#: Change questions the demo answers after ``--update``: one of each kind the grammar knows (docs/questions.md).
+DEMO_CHANGE_QUESTIONS = (
+    "what changed in the dining room",
+    "what is new in bedroom_1",
+    "what's gone from living room 2",
+    "where did you last see the tv",
+    "when did you last see the vase",
+    "has the chair moved",
+    "what moved since yesterday",
+)
+
+
 @dataclass
 class DemoResult:
     """What the demo did, for printing."""
@@ -56,6 +74,10 @@ class DemoResult:
     truth_checks: dict[str, str] = field(default_factory=dict)
     evaluation: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    #: after ``--update``: what the update printed, the change scores and the change questions' answers
+    update: list[str] = field(default_factory=list)
+    change_scores: list[str] = field(default_factory=list)
+    change_answers: list[object] = field(default_factory=list)
 
     def format(self) -> str:
         """The human-readable report ``tsm-kg demo`` prints."""
@@ -91,6 +113,16 @@ class DemoResult:
         for ans in self.answers:
             lines.append(f"  Q: {ans.question}")
             lines.append(f"  A: {ans.answer}")
+        if self.update:
+            lines.append("")
+            lines.append("A day later (the second visit, updated in place):")
+            lines.extend(f"  {line}" for line in self.update)
+            lines.append("Change detection against the truth of the second visit:")
+            lines.extend(f"  {line}" for line in self.change_scores)
+            lines.append("Change questions:")
+            for ans in self.change_answers:
+                lines.append(f"  Q: {ans.question}")
+                lines.append(f"  A: {ans.answer}")
         lines.append("")
         lines.append("Wrote:")
         lines.extend(f"  {k}: {v}" for k, v in self.files.items())
@@ -126,14 +158,16 @@ def build_demo(
 
 def run_demo(out_dir: str | os.PathLike[str] = "demo-out", *, cache: str | os.PathLike[str] | None = None,
              progress: bool = True, mode: str = "exploration", jobs: int | None = None,
-             force: bool = False) -> DemoResult:
+             force: bool = False, update: bool = False) -> DemoResult:
     """Build, evaluate and question the demo house; the build folder is ``out_dir``.
 
     ``mode`` is that of :func:`build_demo`: ``"exploration"``
     (one video split by its log), ``"rooms"`` (one sequence per room) or
     ``"auto"`` (no annotation at all: automatic topology, rooms labelled
     from their objects). ``force`` is that of :func:`tsm_kg.build.build`; the
-    output is checked before the inputs are generated.
+    output is checked before the inputs are generated. ``update`` goes on
+    with the second visit (step 5 above; ``"exploration"`` or ``"rooms"``
+    mode only: the automatic topology is not the second visit's).
     """
     from tsm_kg.api import KnowledgeMap
     from tsm_kg.build import BUILD_FILES
@@ -144,6 +178,11 @@ def run_demo(out_dir: str | os.PathLike[str] = "demo-out", *, cache: str | os.Pa
     from tsm_kg.topology.routes import route
 
     out = Path(out_dir).resolve()
+    if update and mode == "auto":
+        from tsm_kg.errors import ConfigError
+
+        raise ConfigError("demo --update needs --mode exploration or rooms: the second visit is recorded on the "
+                          "annotated topology, which --mode auto does not use")
     check_output(out, "folder", force=force, ours=BUILD_FILES)
     root = Path(cache) if cache is not None else sim_demo.default_cache()
     built = build_demo(out, mode=mode, cache=root, jobs=jobs, quiet=not progress, force=force)
@@ -163,7 +202,26 @@ def run_demo(out_dir: str | os.PathLike[str] = "demo-out", *, cache: str | os.Pa
         result.routes.append((a, b, route(tsm.topo, a, b)))
     km = KnowledgeMap(tsm, source=out / "tsm.json")
     result.answers = [km.ask(q) for q in DEMO_QUESTIONS]
+    if update:
+        _second_visit(result, root, mode, jobs, progress)
     return result
+
+
+def _second_visit(result: DemoResult, root: Path, mode: str, jobs: int | None, progress: bool) -> None:
+    """Step 5: the second visit rendered (cached), the build updated in place, scored and questioned."""
+    from tsm_kg.api import KnowledgeMap
+    from tsm_kg.evaluate_changes import evaluate_changes, read_changes, summary_lines
+    from tsm_kg.living import update
+    from tsm_kg.sim.changes import demo_second_visit
+
+    visit = demo_second_visit(root, progress=progress)
+    run = update(result.out_dir, visit[mode], jobs=jobs, quiet=not progress)
+    result.tsm = run.tsm
+    result.update = run.format().splitlines()[:-1]  # the folder is listed under "Wrote"
+    result.change_scores = summary_lines(evaluate_changes(run.tsm, read_changes(visit["changes"])))
+    result.notes.extend(run.notes)
+    km = KnowledgeMap(run.tsm, source=result.out_dir / "tsm.json")
+    result.change_answers = [km.ask(q) for q in DEMO_CHANGE_QUESTIONS]
 
 
 def _check_truth(tsm: TSM, truth: dict) -> dict[str, str]:

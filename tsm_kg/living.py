@@ -416,6 +416,7 @@ def _write(old: TSM, tsm: TSM, report: dict[str, Any], stages: dict[str, float],
            *, grid: Any, thumbnails: dict[str, Any], appearances: dict[str, Any],
            labels: dict[tuple[str, str], float]) -> dict[str, Path]:
     """The updated build folder, atomically: the map picture and the scene graphs of the rooms that changed redrawn."""
+    from tsm_kg.changes import latest_changes
     from tsm_kg.io import tsmjson
     from tsm_kg.io.atomic import atomic_dir
     from tsm_kg.io.rdf.emit import serialize
@@ -434,7 +435,7 @@ def _write(old: TSM, tsm: TSM, report: dict[str, Any], stages: dict[str, float],
         if thumbnails:
             write_thumbnails(thumbnails, tmp)
         if grid is not None:
-            plot_topology(tsm, grid, tmp / "map.png", title=tsm.name, objects=True)
+            plot_topology(tsm, grid, tmp / "map.png", title=tsm.name, objects=True, changes=latest_changes(tsm))
         (tmp / "scene_graphs").mkdir()
         for rid, room in tsm.rooms.items():
             picture = out / "scene_graphs" / f"{rid}.png"
@@ -444,7 +445,7 @@ def _write(old: TSM, tsm: TSM, report: dict[str, Any], stages: dict[str, float],
                 shutil.copyfile(picture, tmp / "scene_graphs" / f"{rid}.png")
             else:
                 plot_scene_graph(room, tmp / "scene_graphs" / f"{rid}.png")
-        write_html(tsm, tmp)
+        write_html(tsm, tmp, report)
         stages["write"] = time.perf_counter() - t0
         report["stages"] = {k: round(v, 3) for k, v in stages.items()}
         (tmp / "report.json").write_text(json.dumps(report, indent=1, allow_nan=False) + "\n", encoding="utf-8")

@@ -79,3 +79,25 @@ def test_last_seen_gives_the_instant_as_a_date(store):
     (row,) = store.select("last_seen", object="obj_2")
     assert (short(row["room"]), row["when"].value, short(row["status"])) == ("room_1", "2024-12-16T22:00:00.3Z", "moved")
     assert python_value(row["time"]) == T2
+
+
+def test_latest_changes_of_the_model_are_those_of_the_query(store):
+    """tsm_kg.changes.latest_changes (the pictures' and the page's) and queries/changes.rq (the questions') agree."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from conftest import make_flat, make_living_flat
+
+    from tsm_kg.changes import latest_changes
+
+    got = latest_changes(make_living_flat()).to_json()
+    assert {k: [c["object"] for c in v] for k, v in got.items()} == {"moved": ["obj_2"], "added": ["obj_8"],
+                                                                     "removed": ["obj_10"]}
+    assert got["moved"][0] == {"object": "obj_2", "label": "cup", "from_room": "room_3", "to_room": "room_1",
+                               "from": [5.2, 6.1, 0.62], "to": [1.1, 2.0, 0.8]}
+    rows = {(short(r["change"]), short(r["object"]), short(r["toRoom"])) for r in store.select("changes")}
+    mine = {("moved", c["object"], c["to_room"]) for c in got["moved"]} | {
+        (k, c["object"], c["room"]) for k in ("added", "removed") for c in got[k]}
+    assert rows == mine
+    assert not latest_changes(make_flat())

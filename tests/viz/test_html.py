@@ -160,3 +160,45 @@ def test_no_page_is_404(tmp_path: Path) -> None:
     finally:
         server.shutdown()
         server.server_close()
+
+
+def _living_page(tmp_path: Path) -> tuple[dict, Path]:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from conftest import make_living_flat
+
+    out = tmp_path / "living"
+    out.mkdir()
+    tsm = make_living_flat()
+    return page_data(tsm), write_html(tsm, out)
+
+
+def test_page_data_of_a_map_that_lives(tmp_path: Path) -> None:
+    data, _ = _living_page(tmp_path)
+    from conftest import T1, T2
+    objects = {o["id"]: o for r in data["rooms"] for o in r["objects"]}
+    cup = objects["obj_2"]
+    assert (cup["status"], cup["first_seen"], cup["last_seen"]) == ("moved", T1, T2)
+    assert cup["history"] == [{"time": T1, "room": "room_3", "position": [5.2, 6.1, 0.62]},
+                              {"time": T2, "room": "room_1", "position": [1.1, 2.0, 0.8]}]
+    assert objects["obj_10"]["status"] == "absent" and objects["obj_1"]["status"] is None  # never dated
+    assert data["latest"] == T2
+    assert {k: [c["object"] for c in v] for k, v in data["changes"].items()} == {
+        "moved": ["obj_2"], "added": ["obj_8"], "removed": ["obj_10"]}
+    plain = page_data(house())
+    assert plain["latest"] is None and plain["changes"] == {"moved": [], "added": [], "removed": []}
+
+
+def test_chromium_shows_status_history_and_changes(tmp_path: Path) -> None:
+    _, page = _living_page(tmp_path)
+    dom = chromium(["--virtual-time-budget=3000", "--dump-dom", page.as_uri() + "#room=room_1"], tmp_path).stdout
+    assert '<li class="moved">moved: cup (obj_2) from bedroom_1 to kitchen_1, 5.80 m</li>' in dom
+    assert '<li class="new">new: lamp (obj_8) in corridor_1</li>' in dom
+    assert '<li class="absent">gone: lamp (obj_10) from bedroom_1</li>' in dom
+    assert '<td class="moved">moved</td>' in dom
+    assert "<td>2024-12-15 22:00 UTC bedroom_1 (5.20, 6.10); 2024-12-16 22:00 UTC kitchen_1 (1.10, 2.00)</td>" in dom
+    assert '<td class="muted">no history</td>' in dom and "<th>status</th><th>history</th>" in dom
+    plain = write_html(house(), tmp_path)
+    dom = chromium(["--virtual-time-budget=3000", "--dump-dom", plain.as_uri()], tmp_path).stdout
+    assert 'id="changes-section" style="display: none;"' in dom and "<th>status</th>" not in dom

@@ -111,3 +111,35 @@ def test_plot_tsm_file_without_a_map_field(tmp_path: Path) -> None:
     with pytest.raises(MapError, match=r"tsm.json: no 'map' field"):
         plot_tsm_file(tmp_path / "tsm.json", tmp_path / "map.png")
     assert not (tmp_path / "map.png").exists()
+
+
+def test_changes_are_marked_on_the_map() -> None:
+    """A moved object is an arrow from its old place to its new one, a new one a plus, an absent one a cross."""
+    from tsm_kg.changes import Diff
+    from tsm_kg.viz.mapplot import CHANGE_COLORS
+
+    changes = Diff(moved=[{"object": "obj_1", "label": "table", "from_room": "room_2", "to_room": "room_1",
+                           "from": [3.2, 1.5, 0.4], "to": [1.2, 1.1, 0.4]}],
+                   added=[{"object": "obj_5", "label": "box", "room": "room_2", "position": [3.5, 0.5, 0.2]},
+                          {"object": "obj_6", "label": "bag", "room": "room_2", "position": [1e9, 0.5, 0.2]}],
+                   removed=[{"object": "obj_7", "label": "cup", "room": "room_1", "position": [0.5, 1.5, 0.8]}])
+    plain = topology_figure(_two_rooms(), _grid(), objects=True)
+    fig = topology_figure(_two_rooms(), _grid(), objects=True, changes=changes)
+    from matplotlib.patches import FancyArrowPatch
+
+    moved = [p for p in fig.axes[0].patches if isinstance(p, FancyArrowPatch) and p.get_linestyle() == "--"]
+    assert _arrows(fig) == _arrows(plain) + 1 and len(moved) == 1
+    (start, end) = moved[0]._posA_posB
+    assert (tuple(start), tuple(end)) == ((3.2, 1.5), (1.2, 1.1))
+    marks = {}
+    for c in fig.axes[0].collections:
+        for kind, colour in CHANGE_COLORS.items():
+            import matplotlib.colors as mc
+
+            face = c.get_facecolor()
+            if len(c.get_offsets()) and len(face) and np.allclose(face[0][:3], mc.to_rgb(colour)):
+                marks[kind] = c.get_offsets().tolist()
+    assert marks == {"added": [[3.5, 0.5]], "removed": [[0.5, 1.5]]}  # the bag far off the map is not drawn
+    legend = _legend(fig)
+    assert "moved, old place to new (1)" in legend and "new (1)" in legend and "absent: its place seen empty (1)" in legend
+    assert not any("moved" in t for t in _legend(plain))

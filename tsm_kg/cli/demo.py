@@ -20,6 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "auto: no annotation at all (automatic topology and room labels)")
     p.add_argument("--jobs", type=number(int, minimum=1), default=None, metavar="N",
                    help="rooms built in parallel (default: the cores)")
+    p.add_argument("--update", action="store_true",
+                   help="then render the house a day later with seeded changes, update the build with it, score "
+                        "the changes and answer the change questions (docs/living.md)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_force(p)
     p.set_defaults(func=_demo)
@@ -29,5 +32,5 @@ def _demo(args: argparse.Namespace) -> int:
     from tsm_kg.demo import run_demo
 
     print(run_demo(args.out, cache=args.cache, progress=not args.quiet, mode=args.mode, jobs=args.jobs,
-                   force=args.force).format())
+                   force=args.force, update=args.update).format())
     return 0

@@ -20,6 +20,11 @@ so they work when ``tsm-kg serve OUT`` serves the page (at ``/`` and
 "how do I get to the kitchen" starts there. Opened as a file, the box says
 that questions need the server.
 
+A map that lives (FORMATS.md 10, ``tsm-kg update``) also shows, per object,
+its status (present, moved, absent) and its history (each sighting's time,
+room and place), and a section of what the latest recording changed: moved
+(from where to where), new and gone, as the map picture marks them.
+
 The URL fragment picks what is shown first, and ``q`` asks a question at
 once: ``index.html#room=room_8&from=room_3&to=room_8&q=where+is+the+bed``.
 """
@@ -102,7 +107,10 @@ def page_data(tsm: TSM, out_dir: str | os.PathLike[str] | None = None,
             "objects": [
                 {"id": o.id, "label": o.label, "position": [round(v, 3) for v in o.position],
                  "labels": [[lbl, round(s, 3)] for lbl, s in o.labels], "points": o.points,
-                 "thumbnail": _thumbnail(thumbs, o.id) if thumbs is not None else None}
+                 "thumbnail": _thumbnail(thumbs, o.id) if thumbs is not None else None,
+                 "status": o.status.value if o.timed else None, "first_seen": o.first_seen, "last_seen": o.last_seen,
+                 "history": [{"time": h.time, "room": h.room, "position": [round(v, 3) for v in h.position]}
+                             for h in o.sightings]}
                 for o in room.scene_graph.objects
             ],
             "relations": [
@@ -113,6 +121,9 @@ def page_data(tsm: TSM, out_dir: str | os.PathLike[str] | None = None,
             "warning": per_room.get(room.id, {}).get("abir_warning"),
         })
     doors = [{"id": d.id, "rooms": list(d.rooms), "position": list(d.position)} for d in tsm.doors.values()]
+    from tsm_kg.changes import latest_changes
+
+    times = [o.last_seen for r in tsm.rooms.values() for o in r.scene_graph.objects if o.last_seen is not None]
     return {
         "name": tsm.name,
         "rooms": rooms,
@@ -120,6 +131,8 @@ def page_data(tsm: TSM, out_dir: str | os.PathLike[str] | None = None,
         "edges": len(tsm.edges),
         "routes": all_routes(tsm),
         "map": _data_uri(out / "map.png") if out is not None else None,
+        "latest": max(times) if times else None,
+        "changes": latest_changes(tsm).to_json(),
     }
 
 
@@ -133,7 +146,8 @@ main{flex:1;min-width:0}section{background:#fff;border:1px solid #ddd;border-rad
 h2{margin:.1em 0 .4em;font-size:1.15em}table{border-collapse:collapse;font-size:.9em}
 td,th{border-bottom:1px solid #eee;padding:.2em .5em;text-align:left;vertical-align:middle}
 img.sg{max-width:min(100%,760px);border:1px solid #eee}img.map{max-width:100%;border:1px solid #eee}img.th{width:48px;height:48px;object-fit:contain}
-.muted{color:#888;font-size:.85em}.route{font-weight:600}code{background:#f3f3f3;padding:0 .2em}
+.muted{color:#888;font-size:.85em}.moved{color:#8b008b;font-weight:600}.absent{color:#c00;font-weight:600}
+.new{color:#228b22;font-weight:600}.route{font-weight:600}code{background:#f3f3f3;padding:0 .2em}
 """
 
 _JS = r"""
@@ -142,6 +156,23 @@ const $ = (id) => document.getElementById(id);
 const el = (tag, text, cls) => { const e = document.createElement(tag); if (text !== undefined) e.textContent = text; if (cls) e.className = cls; return e; };
 const byId = Object.fromEntries(D.rooms.map(r => [r.id, r]));
 const name = (r) => r.label + ' (' + r.id + ')';
+const when = (t) => t === null || t === undefined ? 'unknown time' : new Date(t * 1000).toISOString().slice(0, 16).replace('T', ' ') + ' UTC';
+const roomName = (id) => byId[id] ? byId[id].label : id;
+const timed = D.latest !== null;
+const newIds = new Set(D.changes.added.map(c => c.object));
+function showChanges() {
+  const c = D.changes, ul = $('changes');
+  if (!timed) { $('changes-section').style.display = 'none'; return; }
+  $('changes-when').textContent = 'found by the latest recording of each room (latest: ' + when(D.latest) + '); the map picture marks them';
+  for (const m of c.moved) {
+    const d = Math.hypot(m.to[0] - m.from[0], m.to[1] - m.from[1]);
+    const way = m.from_room === m.to_room ? 'within ' + roomName(m.to_room) : 'from ' + roomName(m.from_room) + ' to ' + roomName(m.to_room);
+    ul.appendChild(el('li', 'moved: ' + m.label + ' (' + m.object + ') ' + way + ', ' + d.toFixed(2) + ' m', 'moved'));
+  }
+  for (const a of c.added) ul.appendChild(el('li', 'new: ' + a.label + ' (' + a.object + ') in ' + roomName(a.room), 'new'));
+  for (const r of c.removed) ul.appendChild(el('li', 'gone: ' + r.label + ' (' + r.object + ') from ' + roomName(r.room), 'absent'));
+  if (!ul.children.length) ul.appendChild(el('li', 'no changes', 'muted'));
+}
 function showRoom(id) {
   const r = byId[id]; if (!r) return;
   document.querySelectorAll('nav button').forEach(b => b.classList.toggle('on', b.dataset.room === id));
@@ -164,6 +195,11 @@ function showRoom(id) {
     tr.appendChild(td); tr.appendChild(el('td', o.label)); tr.appendChild(el('td', o.id));
     tr.appendChild(el('td', o.position.map(v => v.toFixed(2)).join(', ')));
     tr.appendChild(el('td', o.labels.map(l => l[0] + ' ' + l[1].toFixed(2)).join(', ')));
+    if (timed) {
+      const fresh = newIds.has(o.id);
+      tr.appendChild(el('td', o.status ? o.status + (fresh ? ' (new)' : '') : 'no history', o.status === 'present' ? (fresh ? 'new' : '') : (o.status || 'muted')));
+      tr.appendChild(el('td', o.history.map(h => when(h.time) + ' ' + roomName(h.room) + ' (' + h.position.slice(0, 2).map(v => v.toFixed(2)).join(', ') + ')').join('; ')));
+    }
     tb.appendChild(tr);
   }
   if (!r.objects.length) { const tr = el('tr'); tr.appendChild(el('td', 'no objects', 'muted')); tb.appendChild(tr); }
@@ -222,6 +258,8 @@ function init() {
     showRoute();
   }
   $('from').onchange = $('to').onchange = showRoute;
+  showChanges();
+  if (timed) for (const k of ['status', 'history']) { const th = el('th', k); $('objects-head').appendChild(th); }
   $('ask').onsubmit = ask;
   if (h.get('q')) { $('q').value = h.get('q'); $('ask').requestSubmit(); }
   const m = $('map');
@@ -237,9 +275,10 @@ _BODY = """<header><h1 id="title">{title}</h1><div id="summary"></div></header>
 <p id="route-text" class="route"></p><p id="route-nodes" class="muted"></p></section>
 <section><h2>Ask</h2><form id="ask"><input id="q" size="50" placeholder="how do I get to the kitchen?">
 <button>ask</button></form><pre id="answer" class="muted">Questions are answered by tsm-kg serve.</pre></section>
+<section id="changes-section"><h2>Changes</h2><div id="changes-when" class="muted"></div><ul id="changes"></ul></section>
 <section><h2 id="room-title"></h2><div id="room-meta" class="muted"></div><div id="room-frames" class="muted"></div>
 <div id="room-picture"></div>
-<h3>Objects</h3><table><thead><tr><th>crop</th><th>label</th><th>id</th><th>position (m)</th><th>top labels</th></tr></thead>
+<h3>Objects</h3><table><thead><tr id="objects-head"><th>crop</th><th>label</th><th>id</th><th>position (m)</th><th>top labels</th></tr></thead>
 <tbody id="objects"></tbody></table><h3>Relations</h3><ul id="relations"></ul></section>
 <section id="frames-section"><h2>Frames kept per room</h2><table><thead><tr><th>room</th><th>frames</th>
 <th>ABIR kept</th><th>KGE kept</th><th>SDR kept (detections)</th><th>objects</th></tr></thead><tbody id="counts"></tbody></table></section>

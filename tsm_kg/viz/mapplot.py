@@ -8,6 +8,11 @@ arrows coloured by behaviour (LR, ER, CR, with a legend), each labelled
 with its distance in metres. The two directions of an edge have the same
 distance, so each node pair gets one label per behaviour and room.
 
+A map that lives (FORMATS.md 10) may also mark what its latest recording
+changed (``changes=``, the lists of :func:`tsm_kg.changes.latest_changes`):
+an arrow from each moved object's old place to its new one, a green plus
+on each new object and a red cross on the empty place of each absent one.
+
 The picture shows the map's extent. Nodes and objects far outside it (a
 TSM may hold positions up to 10^9 m) are not drawn, and the legend counts
 them: drawing text at such places overflows the rasteriser. A grid larger
@@ -37,7 +42,8 @@ _NAMES = {Behavior.LR: "LR (leave room)", Behavior.ER: "ER (enter room)", Behavi
 
 
 def plot_topology(
-    tsm: TSM, grid: OccupancyGrid, path: str | os.PathLike[str], *, title: str | None = None, objects: bool = False
+    tsm: TSM, grid: OccupancyGrid, path: str | os.PathLike[str], *, title: str | None = None, objects: bool = False,
+    changes: Any = None,
 ) -> None:
     """Write a PNG of ``tsm``'s topological map drawn over ``grid`` to ``path`` (atomically).
 
@@ -54,14 +60,18 @@ def plot_topology(
     objects : bool
         Also place each room's objects, labelled (rooms in the map frame
         only; see :func:`tsm_kg.viz.scenegraph.draw_objects`).
+    changes : Diff or mapping, optional
+        What to mark: ``moved``, ``added`` and ``removed`` lists as
+        :func:`tsm_kg.changes.latest_changes` gives them (FORMATS.md 10).
     """
-    fig = topology_figure(tsm, grid, title=title, objects=objects)
+    fig = topology_figure(tsm, grid, title=title, objects=objects, changes=changes)
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     atomic_write(path, buf.getvalue())
 
 
-def topology_figure(tsm: TSM, grid: OccupancyGrid, *, title: str | None = None, objects: bool = False) -> Any:
+def topology_figure(tsm: TSM, grid: OccupancyGrid, *, title: str | None = None, objects: bool = False,
+                    changes: Any = None) -> Any:
     """The matplotlib :class:`~matplotlib.figure.Figure` :func:`plot_topology` saves (same parameters)."""
     import matplotlib
 
@@ -165,6 +175,7 @@ def topology_figure(tsm: TSM, grid: OccupancyGrid, *, title: str | None = None, 
                 inside = np.array([shown(p) for p in offsets], dtype=bool)
                 if not inside.all():
                     collection.set_offsets(offsets[inside])
+    marked = _mark_changes(ax, changes, shown) if changes is not None else {}
     handles = [Line2D([0], [0], color=COLORS[b], lw=2, label=_NAMES[b]) for b in (Behavior.LR, Behavior.ER, Behavior.CR)]
     handles.append(Line2D([0], [0], marker="o", color="w", markerfacecolor="tab:blue", markersize=8, label="room node"))
     handles.append(Line2D([0], [0], marker="s", color="w", markerfacecolor="tab:orange", markersize=7, label="door node"))
@@ -172,6 +183,15 @@ def topology_figure(tsm: TSM, grid: OccupancyGrid, *, title: str | None = None, 
     if n_objects:
         handles.append(Line2D([0], [0], marker="D", color="w", markerfacecolor="gray", markersize=5,
                               label=f"object ({n_objects}; colour per room)"))
+    if marked.get("moved"):
+        handles.append(Line2D([0], [0], color=CHANGE_COLORS["moved"], lw=1.5, ls="--", marker=">",
+                              label=f"moved, old place to new ({marked['moved']})"))
+    if marked.get("added"):
+        handles.append(Line2D([0], [0], marker="P", color="w", markerfacecolor=CHANGE_COLORS["added"], markersize=9,
+                              label=f"new ({marked['added']})"))
+    if marked.get("removed"):
+        handles.append(Line2D([0], [0], marker="X", color="w", markerfacecolor=CHANGE_COLORS["removed"], markersize=9,
+                              label=f"absent: its place seen empty ({marked['removed']})"))
     if hidden:
         handles.append(Line2D([0], [0], color="w", label=f"{len(hidden)} node(s) far off the map, not drawn"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
@@ -184,6 +204,34 @@ def topology_figure(tsm: TSM, grid: OccupancyGrid, *, title: str | None = None, 
         ax.set_title(title)
     fig.tight_layout()
     return fig
+
+
+#: The marks of a change on the map picture.
+CHANGE_COLORS = {"moved": "darkmagenta", "added": "forestgreen", "removed": "red"}
+
+
+def _mark_changes(ax: Any, changes: Any, shown: Any) -> dict[str, int]:
+    """Draw the marks of ``changes`` on ``ax``; return how many of each kind were drawn (on the map only)."""
+    from matplotlib.patches import FancyArrowPatch
+
+    lists = changes.to_json() if hasattr(changes, "to_json") else dict(changes)
+    drawn = {"moved": 0, "added": 0, "removed": 0}
+    for m in lists.get("moved", []):
+        a, b = tuple(m["from"][:2]), tuple(m["to"][:2])
+        if not shown(a, b):
+            continue
+        ax.scatter([a[0]], [a[1]], s=40, facecolor="none", edgecolor=CHANGE_COLORS["moved"], linewidth=1.2, zorder=8)
+        ax.add_patch(FancyArrowPatch(a, b, arrowstyle="-|>", mutation_scale=12, color=CHANGE_COLORS["moved"],
+                                     linewidth=1.5, linestyle="--", shrinkA=3, shrinkB=3, zorder=8))
+        drawn["moved"] += 1
+    for kind, marker in (("added", "P"), ("removed", "X")):
+        points = [tuple(c["position"][:2]) for c in lists.get(kind, []) if shown(tuple(c["position"][:2]))]
+        if points:
+            xy = np.array(points)
+            ax.scatter(xy[:, 0], xy[:, 1], marker=marker, s=90, color=CHANGE_COLORS[kind], edgecolor="white",
+                       linewidth=0.6, zorder=8)
+        drawn[kind] = len(points)
+    return drawn
 
 
 def grid_image(state: np.ndarray, max_cells: int = MAX_IMAGE_CELLS) -> tuple[np.ndarray, int]:
