@@ -42,6 +42,19 @@ def _rooms_config(path: Path, folder_of: dict[str, Path], topology: Path, detect
     return path
 
 
+def _noisy(scans: dict[str, Path], folder: Path, seed: int) -> dict[str, Path]:
+    """Each room's sequence copied with the perception issue's detection noise (cached by folder)."""
+    from tsm_kg.sim.noise import add_detection_noise
+
+    out = {}
+    for i, (room, src) in enumerate(sorted(scans.items())):
+        dst = folder / room
+        if not (dst / "noise.json").is_file():
+            add_detection_noise(src, dst, seed=seed * 100 + i)
+        out[room] = dst.resolve()
+    return out
+
+
 def _detector(noise: bool, seed: int) -> str:
     return f"{{name: noisy-scannet-labels, seed: {seed}}}" if noise else "scannet-labels"
 
@@ -52,6 +65,9 @@ def main() -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 3, 5])
     p.add_argument("--size", default="160x120", help="colour WxH of the held-back visits (seed 0: the demo's 160x120)")
     p.add_argument("--noise", action="store_true", help="noisy detections (bench/detection_noise.py) on both visits")
+    p.add_argument("--perception-noise", action="store_true",
+                   help="the perception issue's noise model (tsm_kg.sim.noise, every kind at its default rate) "
+                        "on both visits' label and instance images")
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--skip-cost", action="store_true")
@@ -75,10 +91,12 @@ def main() -> int:
     topology = (cache / "demo_house" / "topology.yaml").resolve()
     rooms = [r.id for r in demo_house().rooms]
     w, h = (int(v) for v in args.size.lower().split("x"))
-    work = cache / ("bench_noisy" if args.noise else "bench")
+    work = cache / ("bench_noisy" if args.noise else "bench_pnoise" if args.perception_noise else "bench")
     work.mkdir(exist_ok=True)
 
     v1_scans = {r: (cache / "demo_house_scans" / r).resolve() for r in rooms}
+    if args.perception_noise:
+        v1_scans = _noisy(v1_scans, work / "noisy_v1", seed=1)
     if args.noise:
         import detection_noise  # noqa: F401  (registers noisy-scannet-labels in this process)
 
@@ -98,6 +116,8 @@ def main() -> int:
             if not (visit / "changes.json").is_file():
                 write_second_visit(demo_house(), visit, seed=seed, size=(w, h), exploration=False)
         scans = {r: (visit / "scans" / r).resolve() for r in rooms}
+        if args.perception_noise:
+            scans = _noisy(scans, work / f"noisy_seed{seed}", seed=100 + seed)
         config = _rooms_config(work / f"seed{seed}.yaml", scans, topology, _detector(args.noise, 100 + seed))
         t0 = time.perf_counter()
         run = update(v1.out_dir, config, work / f"v2_seed{seed}", jobs=args.jobs, quiet=True)

@@ -360,6 +360,8 @@ def update(
         entry = {k: rec.report[k] for k in _report_keys()}
         entry["frame"] = rec.frame.value
         entry["relations"] = len(rec.relations)
+        if rec.result is not None and rec.result.regions:
+            entry.update(rec.result.regions)  # what filing by room region did (tsm_kg.perception.rooms)
         entry["time"] = times[room_id]
         if ranges.get(room_id):
             entry["frame_ranges"] = [[a, b] for a, b in ranges[room_id]]

@@ -53,6 +53,7 @@ def _one_line(capsys: pytest.CaptureFixture[str], prog: str = "tsm-kg") -> str:
     (["evaluate", "out", "--truth", "t.json", "--radius", "0"],
      "argument --radius: expected a finite number > 0 (metres), got '0'"),
     (["demo", "--jobs", "0"], "argument --jobs: expected a whole number >= 1, got '0'"),
+    (["demo", "--update", "--mode", "auto"], "demo --update needs --mode exploration or rooms"),
     (["priors", "--vg", "vg", "-o", "p.json", "--min-count", "1e3"],
      "argument --min-count: expected a whole number >= 1, got '1e3'"),
     (["sgg", "train", "d", "--out", "c.pt", "--lr", "-0.1"], "argument --lr: expected a finite number > 0, got '-0.1'"),
