@@ -80,9 +80,7 @@ def test_errors_are_one_line(argv, message, capsys, tmp_path, monkeypatch):
 
 
 def test_bad_time_is_an_argument_error(capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["update", "out", "c.yaml", "--time", "tuesday"])
-    assert exit_info.value.code == 2
+    assert main(["update", "out", "c.yaml", "--time", "tuesday"]) == 2  # one line, no SystemExit (issue 15)
     assert "expected seconds since 1970 or an ISO date, got 'tuesday'" in capsys.readouterr().err
 
 
