@@ -402,3 +402,20 @@ def test_the_halves_of_a_tall_object_are_one_and_two_chairs_side_by_side_are_two
     r = associate(old, looks, {"room_2": [upper, lower, left, right]}, {}, {"room_2": T2}, old_time=T1,
                   word_similarity=words)
     assert sorted(c.label for c in r.changes if c.kind == "new") == ["bottle", "chair", "chair"]
+
+
+def test_a_relabelled_part_of_an_object_still_there_makes_no_node():
+    """A noisy detector's node inside the chair, in another colour, chair among its labels: the chair, not new."""
+    old, looks = two_rooms()
+    # off the chair's centre and in another colour, so that the same-node test (eq. 28) rejects it
+    ghost = seen("k2", "room_1", "armchair", (2.12, 1.1, 0.35), size=(0.1, 0.1, 0.1), hist=BLUE,
+                 labels=(("armchair", 0.9), ("chair", 0.1)))
+    r = associate(old, looks, {"room_1": [ghost]}, {}, {"room_1": T2}, old_time=T1, word_similarity=words)
+    assert outcome(r) == {"room_1_obj_3": "kept"}
+    assert [o.id for o in r.tsm.rooms["room_1"].scene_graph.objects] == ["room_1_obj_1", "room_1_obj_3", "room_1_obj_7"]
+    # no label in common, or not wholly inside: a new object
+    for other in (seen("k3", "room_1", "armchair", (2.12, 1.1, 0.35), size=(0.1, 0.1, 0.1), hist=BLUE),
+                  seen("k4", "room_1", "armchair", (2.12, 1.1, 0.6), size=(0.1, 0.1, 0.3), hist=BLUE,
+                       labels=(("armchair", 0.9), ("chair", 0.1)))):
+        r = associate(old, looks, {"room_1": [other]}, {}, {"room_1": T2}, old_time=T1, word_similarity=words)
+        assert outcome(r) == {"room_1_obj_8": "new"}, other.key

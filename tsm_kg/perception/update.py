@@ -39,7 +39,11 @@ Before the association, an object of the recording whose centre lies in a
 larger one's extent and shares a label or the colour with it is joined to
 it (:func:`_join_fragments`); after the kept test, an old node that lies
 in what was seen again and agrees with it the same way is seen again too
-(present, not absent, not made anew).
+(present, not absent, not made anew). Last, an object of the recording left
+for *new* that lies wholly inside (5 cm margin) an old object of its room
+that is still there, and shares a label of its top k with it, is that object
+seen again under another best label or in part (a noisy detector's relabel
+or split): it makes no node.
 
 The pipeline's global-graph nodes hold more than a TSM stores (the colour
 histogram, the Gaussian of eq. 20, the robust extent): :class:`Appearance`
@@ -596,6 +600,11 @@ def _pool(a: Appearance, na: int, b: Appearance, nb: int) -> Appearance:
     return Appearance(mean, var, np.minimum(a.lo, b.lo), np.maximum(a.hi, b.hi), hist)
 
 
+def _inside(outer: Appearance, inner: Appearance, margin: float = 0.05) -> bool:
+    """Whether ``inner``'s extent lies within ``outer``'s, grown by ``margin`` metres on every side."""
+    return bool(np.all(inner.lo >= outer.lo - margin) and np.all(inner.hi <= outer.hi + margin))
+
+
 def _join_fragments(observations: Mapping[str, Sequence[Observation]], match: _Matcher, p: AssociationParams
                     ) -> tuple[dict[str, list[Observation]], dict[tuple[str, str], str]]:
     """The recording's objects with each fragment joined to the object it is part of; and fragment key -> its host's.
@@ -769,6 +778,26 @@ def associate(
                 moved[gone[a]] = free[b]
         taken.update(moved.values())
 
+    # 2b. what is left is new, unless it lies wholly inside an old object of its room that is still there and
+    # shares a label of its top k with it: the same piece seen again under another best label or in part (a
+    # noisy detector's relabel or split), which must not be made anew. Colour alone is not enough: a bowl
+    # put in the place of a cup of its colour is new.
+    gone_set = set(gone)
+    ghost: dict[int, str] = {}
+    for i, obs in enumerate(all_obs):
+        if i in taken:
+            continue
+        for oid, rid in home.items():
+            if rid != obs.room or oid in gone_set or oid in moved or not _inside(looks[oid], obs.appearance):
+                continue
+            known = {lab for lab, _ in objects[oid].labels} | {objects[oid].label}
+            if known & {lab for lab, _ in obs.labels}:
+                ghost[i] = oid
+                if oid not in kept:
+                    echoes.setdefault(oid, i)
+                break
+    taken.update(ghost)
+
     # 3. the outcome of every object, old and new
     changes: list[Change] = []
     not_seen: list[str] = []
@@ -823,6 +852,8 @@ def associate(
             else:
                 not_seen.append(oid)
             placed[rid].append(obj)
+    for i, oid in ghost.items():
+        key_to_id.setdefault((all_obs[i].room, all_obs[i].key), oid)
     next_n = _next_ids(old, observations)
     for i, obs in enumerate(all_obs):
         if i in taken:
