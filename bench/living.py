@@ -33,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 def _scores(line_prefix: str, scores: dict) -> str:
     parts = [f"{s} {r['precision'] if r['precision'] is not None else 'n/a'}/{r['recall'] if r['recall'] is not None else 'n/a'}"
              f" ({r['right']}/{r['predicted']}/{r['true']})" for s, r in scores["per_status"].items()]
-    return f"{line_prefix}: " + ", ".join(parts) + f"; recreated {scores['recreated']}"
+    return f"{line_prefix}: " + ", ".join(parts) + f"; recreated {scores['recreated']} (made again {scores.get('made_again', 0)})"
 
 
 def _rooms_config(path: Path, folder_of: dict[str, Path], topology: Path, detector: str = "scannet-labels") -> Path:

@@ -49,8 +49,22 @@ def test_exact_scores_and_a_recreated_node():
         "kept": (2, 2, 2), "moved": (1, 1, 1), "new": (1, 2, 1), "absent": (1, 1, 1)}
     assert s["per_status"]["new"]["precision"] == 0.5 and s["per_status"]["new"]["recall"] == 1.0
     assert s["recreated"] == 1 and s["recreated_objects"] == ["o6"]
+    assert s["made_again"] == 1 and s["made_again_objects"] == ["o6"]  # o5 is the lamp's node the map had
     assert s["confusion"]["new"] == {"added": 1, "stayed": 1}
     assert summary_lines(s)[2] == "changes new: precision 0.500 recall 1.000 (1 right of 2 predicted, 1 true)"
+
+
+def test_a_piece_the_first_build_missed_is_new_but_not_made_again():
+    from dataclasses import replace
+
+    tsm = updated()
+    r2 = tsm.rooms["r2"]
+    objects = tuple(o for o in r2.scene_graph.objects if o.id != "o5")  # the first build never found the lamp
+    tsm = replace(tsm, topo=replace(tsm.topo, rooms={**tsm.rooms, "r2": replace(r2, scene_graph=SceneGraph(objects))}))
+    s = evaluate_changes(tsm, TRUTH)
+    assert (s["recreated"], s["made_again"]) == (1, 0)
+    assert summary_lines(s)[-1] == ("changes: 1 new node(s) for objects that stayed, 0 of them made again beside a node "
+                                    "the map had (the others: pieces the first build never found)")
 
 
 def test_a_move_to_the_wrong_place_is_not_right():

@@ -140,8 +140,13 @@ def evaluate_changes(tsm: TSM, truth: Mapping[str, Any], *, radius: float = 0.5,
                        "precision": _ratio(right, len(mine)), "recall": _ratio(right, n_true)}
     recreated = sorted(oid for oid, s in predicted.items() if s == "new"
                        and pieces.get(identity.get(oid, ""), {}).get("status") == "stayed")
+    # of those, the pieces the map already held a node for: a node made again; the others are pieces the
+    # first build never found, seen now for the first time
+    known = {identity[oid] for oid, s in predicted.items() if s != "new" and oid in identity}
+    again = [oid for oid in recreated if identity.get(oid) in known]
     return {"since": since, "radius": radius, "per_status": per, "confusion": confusion,
-            "recreated": len(recreated), "recreated_objects": recreated}
+            "recreated": len(recreated), "recreated_objects": recreated,
+            "made_again": len(again), "made_again_objects": again}
 
 
 def summary_lines(s: Mapping[str, Any]) -> list[str]:
@@ -153,5 +158,6 @@ def summary_lines(s: Mapping[str, Any]) -> list[str]:
     for status, r in s["per_status"].items():
         lines.append(f"changes {status}: precision {f(r['precision'])} recall {f(r['recall'])} "
                      f"({r['right']} right of {r['predicted']} predicted, {r['true']} true)")
-    lines.append(f"changes: {s['recreated']} node(s) made again for objects that stayed")
+    lines.append(f"changes: {s['recreated']} new node(s) for objects that stayed, {s.get('made_again', 0)} of them "
+                 f"made again beside a node the map had (the others: pieces the first build never found)")
     return lines
