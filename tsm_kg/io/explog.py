@@ -36,14 +36,15 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from tsm_kg.model.scene import MAX_TIME as _MODEL_MAX_TIME
 from tsm_kg.errors import SequenceError
 from tsm_kg.io.atomic import atomic_write
 from tsm_kg.io.files import MAX_COORDINATE, read_text, shown
 
 __all__ = ["ExplorationLog", "read", "write", "dumps"]
 
-#: Largest timestamp (s) a log may hold: about 32 years, far beyond any recording.
-MAX_TIME = 1e9
+#: Largest timestamp (s) a log may hold: the model's (year 9999), since logs carry epoch times.
+MAX_TIME = _MODEL_MAX_TIME  # seconds since 1970: a ROS bag's log carries epoch times (1.7e9 in 2023)
 _REQUIRED = ("t", "x", "y")
 _OPTIONAL = ("yaw",)
 

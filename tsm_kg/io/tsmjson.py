@@ -36,7 +36,6 @@ from typing import Any
 from tsm_kg.errors import FormatError
 from tsm_kg.io.atomic import atomic_write
 from tsm_kg.io.files import MAX_COORDINATE, MAX_JSON_BYTES, loads_json, read_text, shown
-from tsm_kg.model.scene import check_time
 from tsm_kg.model import (CoordinateFrame, TSM, Behavior, Door, Edge, Relation, Room, SceneGraph, SceneObject, Sighting,
                           TopoMap)
 
@@ -184,13 +183,12 @@ def _num(ctx: _Ctx, value: Any) -> float:
 
 def _time(ctx: _Ctx, value: Any) -> float:
     """A time in seconds since 1970: epoch seconds (1.7e9 today) lie beyond the limit of a coordinate, so the
-    model's own time range applies (:func:`tsm_kg.model.scene.check_time`)."""
+    model's own time range applies (:func:`tsm_kg.model.scene.check_time`, when the object is made)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ctx.fail(f"expected a number, got {_kind(value)}")
-    try:
-        return check_time(value, "time")
-    except FormatError as exc:
-        raise ctx.fail(str(exc)) from None
+    if not math.isfinite(value):
+        raise ctx.fail(f"expected a finite number, got {value!r}")
+    return float(value)  # the range is the model's to check, with the object's or sighting's name
 
 
 def _int(ctx: _Ctx, value: Any) -> int:
