@@ -334,6 +334,10 @@ def update(
     stages["perception"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    recordings = _refile(recordings, grid, cfg, at)
+    stages["rooms"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
     observations, relations, times, report_rooms = {}, {}, {}, {}
     evidence: dict[str, PlaceEvidence] = {oid: PlaceEvidence() for oid in targets}
     thumbnails: dict[str, Any] = {}
@@ -356,6 +360,8 @@ def update(
         entry = {k: rec.report[k] for k in _report_keys()}
         entry["frame"] = rec.frame.value
         entry["relations"] = len(rec.relations)
+        if rec.result is not None and rec.result.regions:
+            entry.update(rec.result.regions)  # what filing by room region did (tsm_kg.perception.rooms)
         entry["time"] = times[room_id]
         if ranges.get(room_id):
             entry["frame_ranges"] = [[a, b] for a, b in ranges[room_id]]
@@ -378,10 +384,41 @@ def update(
     return UpdateRun(target, result.tsm, result.changes, result.counts(), report, notes, files)
 
 
+def _refile(recordings: dict[str, Any], grid: Any, cfg: Any, at: float | None) -> dict[str, Any]:
+    """Each room's objects filed under the room whose free-space region holds them, as the build files them.
+
+    A camera in one room sees into the next through a doorway; the build moves such an object to the room
+    holding it (:mod:`tsm_kg.perception.rooms`), so the update must too, or the object would meet the wrong
+    room's nodes and be called new there (and its own place, unseen from its room, not looked at). A room
+    that only receives objects (no recording of its own) is dated by the latest of the recordings.
+    """
+    from tsm_kg.build import _assign_rooms
+    from tsm_kg.io import annotation as annotation_io
+    from tsm_kg.perception.update import refiled
+
+    mapped = {rid: rec for rid, rec in recordings.items()
+              if rec.result is not None and rec.frame is CoordinateFrame.MAP and (rec.start is not None or at is not None)}
+    if not mapped:
+        return recordings
+    assigned = _assign_rooms({rid: rec.result for rid, rec in mapped.items()}, grid,
+                             annotation_io.read(cfg.topology), str(cfg.topology))
+    starts = [rec.start for rec in mapped.values() if rec.start is not None]
+    out = dict(recordings)
+    for rid, res in assigned.items():
+        if rid in mapped:
+            out[rid] = refiled(mapped[rid], res)
+        else:
+            first = next(iter(mapped.values()))
+            out[rid] = replace(refiled(first, res), evidence={}, start=max(starts) if starts else None,
+                               report=res.report.as_dict())
+    return out
+
+
 def _write(old: TSM, tsm: TSM, report: dict[str, Any], stages: dict[str, float], out: Path, target: Path, t0: float,
            *, grid: Any, thumbnails: dict[str, Any], appearances: dict[str, Any],
            labels: dict[tuple[str, str], float]) -> dict[str, Path]:
     """The updated build folder, atomically: the map picture and the scene graphs of the rooms that changed redrawn."""
+    from tsm_kg.changes import latest_changes
     from tsm_kg.io import tsmjson
     from tsm_kg.io.atomic import atomic_dir
     from tsm_kg.io.rdf.emit import serialize
@@ -400,7 +437,7 @@ def _write(old: TSM, tsm: TSM, report: dict[str, Any], stages: dict[str, float],
         if thumbnails:
             write_thumbnails(thumbnails, tmp)
         if grid is not None:
-            plot_topology(tsm, grid, tmp / "map.png", title=tsm.name, objects=True)
+            plot_topology(tsm, grid, tmp / "map.png", title=tsm.name, objects=True, changes=latest_changes(tsm))
         (tmp / "scene_graphs").mkdir()
         for rid, room in tsm.rooms.items():
             picture = out / "scene_graphs" / f"{rid}.png"
@@ -410,7 +447,7 @@ def _write(old: TSM, tsm: TSM, report: dict[str, Any], stages: dict[str, float],
                 shutil.copyfile(picture, tmp / "scene_graphs" / f"{rid}.png")
             else:
                 plot_scene_graph(room, tmp / "scene_graphs" / f"{rid}.png")
-        write_html(tsm, tmp)
+        write_html(tsm, tmp, report)
         stages["write"] = time.perf_counter() - t0
         report["stages"] = {k: round(v, 3) for k, v in stages.items()}
         (tmp / "report.json").write_text(json.dumps(report, indent=1, allow_nan=False) + "\n", encoding="utf-8")

@@ -170,19 +170,25 @@ def _str(ctx: _Ctx, value: Any) -> str:
     return value
 
 
-def _num(ctx: _Ctx, value: Any, *, bounded: bool = True) -> float:
-    """A finite number; ``bounded`` (positions, sizes, distances) also at most MAX_COORDINATE in size.
-
-    Times (FORMATS.md 10) are seconds since 1970, past 1e9: the model checks their own range.
-    """
+def _num(ctx: _Ctx, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ctx.fail(f"expected a number, got {_kind(value)}")
     if not math.isfinite(value):
         raise ctx.fail(f"expected a finite number, got {value!r}")
-    if bounded and abs(value) > MAX_COORDINATE:
+    if abs(value) > MAX_COORDINATE:
         # positions, sizes and distances of a building; past it squares and sums could overflow
         raise ctx.fail(f"{value!r} is beyond the limit of {MAX_COORDINATE:g} (docs/limits.md)")
     return float(value)
+
+
+def _time(ctx: _Ctx, value: Any) -> float:
+    """A time in seconds since 1970: epoch seconds (1.7e9 today) lie beyond the limit of a coordinate, so the
+    model's own time range applies (:func:`tsm_kg.model.scene.check_time`, when the object is made)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ctx.fail(f"expected a number, got {_kind(value)}")
+    if not math.isfinite(value):
+        raise ctx.fail(f"expected a finite number, got {value!r}")
+    return float(value)  # the range is the model's to check, with the object's or sighting's name
 
 
 def _int(ctx: _Ctx, value: Any) -> int:
@@ -296,7 +302,7 @@ def _time_fields(ctx: _Ctx, raw: dict[str, Any]) -> dict[str, Any]:
         out["status"] = _str(ctx.at("status"), raw["status"])
     for key in ("first_seen", "last_seen"):
         if key in raw:
-            out[key] = _num(ctx.at(key), raw[key], bounded=False)
+            out[key] = _time(ctx.at(key), raw[key])
     if "sightings" in raw:
         s_ctx = ctx.at("sightings")
         sightings = []
@@ -305,7 +311,7 @@ def _time_fields(ctx: _Ctx, raw: dict[str, Any]) -> dict[str, Any]:
             item = _dict(ictx, item)
             sightings.append(_wrap(
                 ictx, Sighting,
-                time=_num(ictx.at("time"), ictx.get(item, "time"), bounded=False),
+                time=_time(ictx.at("time"), ictx.get(item, "time")),
                 room=_str(ictx.at("room"), ictx.get(item, "room")),
                 position=_vec(ictx.at("position"), ictx.get(item, "position"), 3),
             ))

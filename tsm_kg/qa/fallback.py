@@ -50,7 +50,7 @@ INTENT_THRESHOLD = 0.6
 #: Chat spellings of question words, put right before the grammar's second try.
 SPELLINGS = {
     "hw": "how", "hws": "how is", "wat": "what", "wht": "what", "wot": "what", "wut": "what", "whr": "where",
-    "wer": "where", "wich": "which", "whch": "which", "r": "are", "u": "you", "ur": "your", "teh": "the",
+    "wer": "where", "wher": "where", "wich": "which", "whch": "which", "r": "are", "u": "you", "ur": "your", "teh": "the",
     "hom": "how", "hwo": "how", "waht": "what", "whta": "what", "wehre": "where", "whre": "where", "thr": "there",
     "dont": "do not", "cant": "can not", "im": "i am", "ive": "i have", "id": "i would", "plz": "please",
 }
@@ -423,6 +423,17 @@ def fill(name: str, text: str, spans: list[Span], names: PlaceNames | None = Non
             slots["room"] = places[-1].words
         else:
             missing = "which room"
+    elif name == "last_seen":
+        if things:
+            slots["object"] = things[0].words
+        else:
+            missing = "what"
+    elif name == "changes":
+        # the kind of change and the time are the grammar's to read; by meaning, every change of the room or object
+        if places:
+            slots["room"] = places[-1].words
+        if things:
+            slots["object"] = things[0].words
     if missing is not None:
         return None
     return Intent(name, text=text, via="fallback", **slots)
