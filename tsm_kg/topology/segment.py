@@ -82,6 +82,7 @@ import numpy as np
 from tsm_kg.errors import MapError
 from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from tsm_kg.topology.fastgrid import edt, edt_indices, first_occurrence
 
 
 #: The segmentation methods by name (see the module docstring and docs/topology-auto.md).
@@ -357,15 +358,13 @@ def segment(grid: OccupancyGrid, params: SegmentParams | None = None, **override
 
 
 def _segment(grid: OccupancyGrid, p: SegmentParams) -> Segmentation:
-    from scipy import ndimage
-
     res = float(grid.resolution)
     free = _clean(grid, p)
     if not free.any():
         return Segmentation(np.zeros(grid.state.shape, np.int32), (), ())
     if p.method in ("voronoi", "morphological", "distance"):
         return _from_labels(grid, free, p)
-    dist_cells, nearest = ndimage.distance_transform_edt(free, return_indices=True)
+    dist_cells, nearest = edt_indices(free)
     if p.method == "neck":
         lines = _critical_lines(free, dist_cells, nearest, res, p)
     else:
@@ -440,8 +439,7 @@ def _regions(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray, line
     root_of = np.array([find(i) for i in range(n_raw + 1)], dtype=np.int64)
     merged = root_of[raw]
     merged[raw == 0] = 0
-    flat = merged.ravel()
-    uniq, first_index = np.unique(flat, return_index=True)
+    uniq, first_index = first_occurrence(merged)
     # A region with no door is reachable only through a gap narrower than
     # gap_width (the inside of a table's outline, a pocket of laser fringe):
     # not a room, unless it is the largest, the room of a door-less map.
@@ -516,11 +514,20 @@ def _merge_through_gaps(labels: np.ndarray, openings: list[Opening], grid: Occup
     # cells leaking past a jamb into a neighbour's region do not matter (the
     # builder asks only that no two room positions share a region).
     has = (labels > 0) & (comp > 0)
-    pairs, counts = np.unique(np.stack([labels[has], comp[has]]), axis=1, return_counts=True)
     main: dict[int, tuple[int, int]] = {}
-    for (k, c), m in zip(pairs.T.tolist(), counts.tolist()):
-        if k not in main or m > main[k][1]:
-            main[k] = (c, m)
+    if (n + 1) * (n_comp + 1) <= 1 << 24:
+        # Count the (room, component) pairs in one table rather than sorting
+        # millions of pairs; the first largest component per room wins, as below.
+        table = np.bincount(labels[has].astype(np.int64) * (n_comp + 1) + comp[has],
+                            minlength=(n + 1) * (n_comp + 1)).reshape(n + 1, n_comp + 1)
+        for k in np.flatnonzero(table.any(axis=1)).tolist():
+            c = int(np.argmax(table[k]))
+            main[k] = (c, int(table[k, c]))
+    else:
+        pairs, counts = np.unique(np.stack([labels[has], comp[has]]), axis=1, return_counts=True)
+        for (k, c), m in zip(pairs.T.tolist(), counts.tolist()):
+            if k not in main or m > main[k][1]:
+                main[k] = (c, m)
     owner: dict[int, int] = {}
     for k in sorted(main):
         c = main[k][0]
@@ -534,7 +541,7 @@ def _merge_through_gaps(labels: np.ndarray, openings: list[Opening], grid: Occup
     if (roots == np.arange(n + 1)).all():
         return labels, openings
     merged = roots[labels]
-    uniq, first = np.unique(merged.ravel(), return_index=True)
+    uniq, first = first_occurrence(merged)
     order = [int(r) for _, r in sorted((int(f), int(r)) for r, f in zip(uniq, first) if r != 0)]
     lut = np.zeros(n + 1, dtype=np.int32)
     for new_id, r in enumerate(order, start=1):
@@ -571,8 +578,8 @@ def _clean(grid: OccupancyGrid, p: SegmentParams) -> np.ndarray:
         # disc's tips to three cells rather than one), by two distance
         # transforms: much faster than the morphology with a large disc.
         reach = r + 0.5
-        inside = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] > reach
-        free = free & (ndimage.distance_transform_edt(~inside) <= reach) if inside.any() else inside
+        inside = edt(np.pad(free, 1))[1:-1, 1:-1] > reach
+        free = free & (edt(~inside) <= reach) if inside.any() else inside
     islands, _ = ndimage.label(free, structure=ndimage.generate_binary_structure(2, 1))
     sizes = np.bincount(islands.ravel()) * res * res
     sizes[0] = 0
@@ -783,12 +790,10 @@ def _sides(raw: np.ndarray, line: _Line) -> tuple[int, int] | None:
 
 def _fill_labels(labels: np.ndarray, free: np.ndarray, p: SegmentParams, res: float) -> np.ndarray:
     """Give free cells the cleaning or the cuts left unlabelled the label of the nearest room cell nearby."""
-    from scipy import ndimage
-
     missing = free & (labels == 0)
     if not missing.any() or not (labels > 0).any():
         return labels
-    dist, (ir, ic) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    dist, (ir, ic) = edt_indices(labels == 0)
     reach = max(p.gap_width, 2 * res) / res + 1
     take = missing & (dist <= reach)
     out = labels.copy()
@@ -805,10 +810,8 @@ def _world(grid: OccupancyGrid, r: float, c: float) -> tuple[float, float]:
 
 def _deepest(labels: np.ndarray, label: int, box: tuple[slice, slice], grid: OccupancyGrid) -> tuple[float, float]:
     """The cell of region ``label`` farthest from the region's border (first in scan order on ties)."""
-    from scipy import ndimage
-
     mask = labels[box] == label
-    dist = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
+    dist = edt(np.pad(mask, 1))[1:-1, 1:-1]
     r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
     return _world(grid, float(r + box[0].start), float(c + box[1].start))
 
@@ -835,7 +838,7 @@ def _island_mask(grid: OccupancyGrid, free: np.ndarray, p: SegmentParams) -> np.
                 anchored[i] = extent >= p.island_extent
                 continue
             # A wall stub between doors is thin; furniture is a solid block.
-            inner = ndimage.distance_transform_edt(np.pad(pieces[sl] == i, 1))
+            inner = edt(np.pad(pieces[sl] == i, 1))
             anchored[i] = 2 * float(inner.max()) * res < p.wall_max_thickness
     anchored[0] = True
     return ~anchored[pieces]
@@ -919,10 +922,8 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
         return []
     # A jamb is on a wall, not on a block of furniture standing against one:
     # near it, the obstacle is no thicker than a wall.
-    from scipy import ndimage
-
     # Unknown space behind an outer wall is no part of the wall's thickness.
-    inner = ndimage.distance_transform_edt(~free & (grid.state == OCCUPIED))
+    inner = edt(~free & (grid.state == OCCUPIED))
     thin = (_thickness(inner, a[idx], 0.45 / res) * res < p.wall_max_thickness) & \
            (_thickness(inner, b[idx], 0.45 / res) * res < p.wall_max_thickness)
     idx = idx[thin]
