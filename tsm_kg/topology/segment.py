@@ -364,11 +364,22 @@ def _segment(grid: OccupancyGrid, p: SegmentParams) -> Segmentation:
         return Segmentation(np.zeros(grid.state.shape, np.int32), (), ())
     if p.method in ("voronoi", "morphological", "distance"):
         return _from_labels(grid, free, p)
-    dist_cells, nearest = edt_indices(free)
-    if p.method == "neck":
-        lines = _critical_lines(free, dist_cells, nearest, res, p)
-    else:
-        lines = _passage_lines(grid, free, dist_cells, nearest, p)
+    from concurrent.futures import ThreadPoolExecutor
+
+    from skimage.morphology import skeletonize
+
+    # The thinning is the longest single step and releases the GIL: it runs
+    # beside the distance transforms and the wall tests, which do not need it.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        thinning = pool.submit(skeletonize, free)
+        dist_cells, nearest = edt_indices(free)
+        if p.method == "neck":
+            lines = _critical_lines(free, dist_cells, nearest, res, p, thinning.result())
+        else:
+            islands = _island_mask(grid, free, p)
+            # Unknown space behind an outer wall is no part of a wall's thickness.
+            inner = edt(~free & (grid.state == OCCUPIED))
+            lines = _passage_lines(grid, free, dist_cells, nearest, p, thinning.result(), islands, inner)
     return _regions(grid, free, dist_cells, lines, p)
 
 
@@ -607,13 +618,12 @@ class _Line:
 
 
 def _critical_lines(
-    free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray, res: float, p: SegmentParams
+    free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray, res: float, p: SegmentParams,
+    skeleton: np.ndarray,
 ) -> list[_Line]:
     from scipy import ndimage
     from skimage.draw import line as draw_line
-    from skimage.morphology import skeletonize
 
-    skeleton = skeletonize(free)
     clearance = np.where(skeleton, dist_cells * res, np.inf)
     k = max(1, int(round(p.critical_radius / res)))
     local_min = clearance <= ndimage.minimum_filter(clearance, size=2 * k + 1, mode="constant", cval=np.inf)
@@ -855,7 +865,7 @@ def _free_at(free: np.ndarray, rr: np.ndarray, cc: np.ndarray) -> np.ndarray:
 
 
 def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray,
-                   p: SegmentParams) -> list[_Line]:
+                   p: SegmentParams, skeleton: np.ndarray, islands: np.ndarray, inner: np.ndarray) -> list[_Line]:
     """Door lines as the shortest crossings between two jambs, at any angle.
 
     Every medial-axis cell whose clearance is half a door width proposes the
@@ -880,12 +890,10 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     then the narrowest.
     """
     from skimage.draw import line as draw_line
-    from skimage.morphology import skeletonize
 
     res = float(grid.resolution)
     lo = p.min_door_width / 2 / res - 1.0
     hi = p.max_door_width / 2 / res + 1.5
-    skeleton = skeletonize(free)
     cand = np.argwhere(skeleton & (dist_cells >= max(lo, 1.0)) & (dist_cells <= hi))
     if len(cand) == 0:
         return []
@@ -914,16 +922,13 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     # The medial cell sits midway and the crossing is as short as its clearance allows
     # (a slanted line across a corridor is longer than twice the clearance).
     ok = has & (span > 1) & (db <= dn + 2.0) & (width >= p.min_door_width) & (width <= p.max_door_width)
-    islands = _island_mask(grid, free, p)
     ai, bi = a.astype(np.int64), b.astype(np.int64)
     ok &= ~islands[ai[:, 0], ai[:, 1]] & ~islands[bi[:, 0], bi[:, 1]]
     idx = np.flatnonzero(ok)
     if idx.size == 0:
         return []
     # A jamb is on a wall, not on a block of furniture standing against one:
-    # near it, the obstacle is no thicker than a wall.
-    # Unknown space behind an outer wall is no part of the wall's thickness.
-    inner = edt(~free & (grid.state == OCCUPIED))
+    # near it, the obstacle is no thicker than a wall (``inner``: depth into walls).
     thin = (_thickness(inner, a[idx], 0.45 / res) * res < p.wall_max_thickness) & \
            (_thickness(inner, b[idx], 0.45 / res) * res < p.wall_max_thickness)
     idx = idx[thin]

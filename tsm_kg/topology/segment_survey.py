@@ -41,6 +41,8 @@ import math
 
 import numpy as np
 
+from tsm_kg.topology.fastgrid import edt, edt_indices, first_occurrence
+
 __all__ = ["morphological", "distance", "voronoi", "grow", "renumber", "boundary_doors"]
 
 
@@ -57,8 +59,7 @@ def grow(seeds: np.ndarray, free: np.ndarray) -> np.ndarray:
 
 def renumber(labels: np.ndarray) -> np.ndarray:
     """Labels renumbered ``1..n`` in scan order of their first cell; 0 stays 0."""
-    flat = labels.ravel()
-    uniq, first = np.unique(flat, return_index=True)
+    uniq, first = first_occurrence(labels)
     order = [int(u) for _, u in sorted(zip(first.tolist(), uniq.tolist())) if u != 0]
     lut = np.zeros(int(labels.max()) + 1 if labels.size else 1, dtype=np.int32)
     for new, old in enumerate(order, start=1):
@@ -76,7 +77,7 @@ def morphological(free: np.ndarray, res: float, *, min_area: float, max_area: fl
     """Morphological segmentation: seeds are the parts that break off room-sized as the free space erodes."""
     from scipy import ndimage
 
-    dist = ndimage.distance_transform_edt(free)
+    dist = edt(free)
     seeds = np.zeros(free.shape, dtype=np.int32)
     taken = np.zeros(free.shape, dtype=bool)
     cell_area = res * res
@@ -103,9 +104,7 @@ def morphological(free: np.ndarray, res: float, *, min_area: float, max_area: fl
 
 def distance(free: np.ndarray, res: float, *, min_area: float, max_area: float) -> np.ndarray:
     """Distance-transform segmentation: the threshold giving the most room-sized parts seeds the rooms."""
-    from scipy import ndimage
-
-    dist = ndimage.distance_transform_edt(free)
+    dist = edt(free)
     best = (0, 0.0, None)
     cell_area = res * res
     for k in range(1, int(dist.max()) + 1):
@@ -159,7 +158,7 @@ def voronoi(free: np.ndarray, res: float, *, min_area: float, neighbourhood: flo
     from skimage.draw import line as draw_line
     from skimage.morphology import skeletonize
 
-    dist, nearest = ndimage.distance_transform_edt(free, return_indices=True)
+    dist, nearest = edt_indices(free)
     skeleton = skeletonize(free)
     neighbours = ndimage.convolve(skeleton.astype(np.uint8), np.ones((3, 3), np.uint8), mode="constant") - 1
     edge = skeleton & (neighbours == 2)
