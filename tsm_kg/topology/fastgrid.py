@@ -13,10 +13,10 @@ inputs.
   2048 cells), and its float64 root is then scipy's value to the bit.
   Beyond that, without OpenCV, or where the mask has no zero cell, scipy
   runs.
-* :func:`edt_indices` is ``distance_transform_edt(mask, return_indices=True)``:
-  scipy's feature transform (its tie-breaking decides which of two equally
-  near obstacle cells is "the" nearest) with the distances from :func:`edt`,
-  which saves scipy's own float conversion of the whole index array.
+* :func:`nearest_at` is the index part of
+  ``distance_transform_edt(mask, return_indices=True)`` at chosen cells
+  only: which obstacle cell scipy names nearest, ties included (see there),
+  found among the cells at exactly the known distance.
 * :func:`first_occurrence` is the ``return_index`` part of
   ``numpy.unique(labels.ravel(), return_index=True)`` for non-negative
   integer labels, without sorting millions of cells.
@@ -27,6 +27,8 @@ Examples
 >>> m = np.ones((3, 4), dtype=bool); m[1, 1] = False
 >>> edt(m).round(3).tolist()
 [[1.414, 1.0, 1.414, 2.236], [1.0, 0.0, 1.0, 2.0], [1.414, 1.0, 1.414, 2.236]]
+>>> nearest_at(m, edt(m), np.array([0, 2]), np.array([3, 0])).tolist()  # rows, then columns
+[[1, 1], [1, 1]]
 >>> first_occurrence(np.array([[0, 2, 2], [1, 2, 0]]))
 (array([0, 1, 2]), array([0, 3, 1]))
 """
@@ -64,15 +66,69 @@ def edt(mask: np.ndarray) -> np.ndarray:
     return np.sqrt(sq, out=sq)
 
 
-def edt_indices(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``distance_transform_edt(mask, return_indices=True)``: the distances and the nearest ``False`` cell's indices."""
+def _offsets_by_square(kmax: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Integer offsets (dr, dc) with dr**2 + dc**2 <= kmax, grouped by that square and ordered by (dc, dr) within it.
+
+    Returns the offsets and, per square k, where its group starts and ends.
+    """
+    reach = int(np.floor(np.sqrt(kmax))) + 1
+    dr, dc = np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1), indexing="ij")
+    dr, dc = dr.ravel(), dc.ravel()
+    sq = dr * dr + dc * dc
+    keep = sq <= kmax
+    dr, dc, sq = dr[keep], dc[keep], sq[keep]
+    order = np.lexsort((dr, dc, sq))
+    dr, dc, sq = dr[order], dc[order], sq[order]
+    start = np.searchsorted(sq, np.arange(kmax + 1), side="left")
+    end = np.searchsorted(sq, np.arange(kmax + 1), side="right")
+    return np.stack([dr, dc], axis=1), start, end
+
+
+def nearest_at(mask: np.ndarray, dist: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """The nearest ``False`` cell of ``mask`` to each query cell, as scipy's feature transform names it.
+
+    ``dist`` is :func:`edt` of ``mask``. scipy's transform (Maurer's
+    algorithm: a pass down each column, then lower envelopes along each row)
+    gives, of the ``False`` cells at the least distance, the one in the
+    leftmost column and, within it, the upper one. Here each query looks
+    only at the cells at exactly its distance, in that order; the whole
+    transform is computed for no cell that is not asked about.
+
+    Returns an array of shape (2, n): rows and columns.
+    """
     from scipy import ndimage
 
-    mask = np.asarray(mask, dtype=bool)
-    if mask.all():
-        return ndimage.distance_transform_edt(mask, return_indices=True)
-    indices = ndimage.distance_transform_edt(mask, return_distances=False, return_indices=True)
-    return edt(mask), indices
+    rows = np.asarray(rows, dtype=np.int64)
+    cols = np.asarray(cols, dtype=np.int64)
+    out = np.zeros((2, rows.size), dtype=np.int64)
+    if rows.size == 0:
+        return out
+    sq = np.rint(np.square(dist[rows, cols])).astype(np.int64)
+    if mask.all() or int(sq.max()) > 1 << 16:
+        _, full = ndimage.distance_transform_edt(mask, return_indices=True)
+        return full[:, rows, cols].astype(np.int64)
+    offsets, start, end = _offsets_by_square(int(sq.max()))
+    h, w = mask.shape
+    todo = np.arange(rows.size)
+    pos = start[sq]
+    stop = end[sq]
+    while todo.size:
+        live = pos[todo] < stop[todo]
+        if not live.all():
+            break  # a cell without a False cell at its distance: let scipy decide them all
+        todo_r = rows[todo] + offsets[pos[todo], 0]
+        todo_c = cols[todo] + offsets[pos[todo], 1]
+        inside = (todo_r >= 0) & (todo_r < h) & (todo_c >= 0) & (todo_c < w)
+        hit = np.zeros(todo.size, dtype=bool)
+        hit[inside] = ~mask[todo_r[inside], todo_c[inside]]
+        out[0, todo[hit]] = todo_r[hit]
+        out[1, todo[hit]] = todo_c[hit]
+        pos[todo[~hit]] += 1
+        todo = todo[~hit]
+    if todo.size:
+        _, full = ndimage.distance_transform_edt(mask, return_indices=True)
+        return full[:, rows, cols].astype(np.int64)
+    return out
 
 
 def first_occurrence(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -89,10 +145,11 @@ def first_occurrence(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.unique(labels.ravel(), return_index=True)
     width = labels.shape[1]
     values, firsts = [], []
-    zero = np.flatnonzero(labels.ravel() == 0)
-    if zero.size:
+    zero = labels.ravel() == 0
+    first_zero = int(np.argmax(zero))
+    if zero[first_zero]:
         values.append(0)
-        firsts.append(int(zero[0]))
+        firsts.append(first_zero)
     for value, box in enumerate(ndimage.find_objects(labels), start=1):
         if box is None:
             continue

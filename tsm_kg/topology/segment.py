@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -82,7 +83,7 @@ import numpy as np
 from tsm_kg.errors import MapError
 from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from tsm_kg.topology.fastgrid import edt, edt_indices, first_occurrence
+from tsm_kg.topology.fastgrid import edt, first_occurrence, nearest_at
 
 
 #: The segmentation methods by name (see the module docstring and docs/topology-auto.md).
@@ -372,7 +373,12 @@ def _segment(grid: OccupancyGrid, p: SegmentParams) -> Segmentation:
     # beside the distance transforms and the wall tests, which do not need it.
     with ThreadPoolExecutor(max_workers=1) as pool:
         thinning = pool.submit(skeletonize, free)
-        dist_cells, nearest = edt_indices(free)
+        dist_cells = edt(free)
+
+        def nearest(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+            # Asked at a few thousand cells, not transformed for millions.
+            return nearest_at(free, dist_cells, rows, cols)
+
         if p.method == "neck":
             lines = _critical_lines(free, dist_cells, nearest, res, p, thinning.result())
         else:
@@ -618,8 +624,8 @@ class _Line:
 
 
 def _critical_lines(
-    free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray, res: float, p: SegmentParams,
-    skeleton: np.ndarray,
+    free: np.ndarray, dist_cells: np.ndarray, nearest: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    res: float, p: SegmentParams, skeleton: np.ndarray,
 ) -> list[_Line]:
     from scipy import ndimage
     from skimage.draw import line as draw_line
@@ -629,12 +635,13 @@ def _critical_lines(
     local_min = clearance <= ndimage.minimum_filter(clearance, size=2 * k + 1, mode="constant", cval=np.inf)
     lo, hi = p.min_door_width / 2, p.max_door_width / 2 + res
     cand = np.argwhere(skeleton & local_min & (clearance >= lo) & (clearance <= hi))
-    cand = cand[_narrows(cand, dist_cells, nearest, p, res)]
+    jambs = nearest(cand[:, 0], cand[:, 1])
+    narrow = _narrows(cand, dist_cells, jambs, p, res)
+    cand, jambs = cand[narrow], jambs[:, narrow]
     walls = _wall_mask(free, p, res)
     found: list[_Line] = []
     h, w = free.shape
-    for r, c in cand:
-        ar, ac = nearest[0, r, c], nearest[1, r, c]
+    for (r, c), ar, ac in zip(cand, jambs[0], jambs[1]):
         d = math.hypot(r - ar, c - ac)
         if d == 0:
             continue
@@ -702,7 +709,7 @@ def _border_counts(labels: np.ndarray, state: np.ndarray, n: int) -> tuple[np.nd
     return walled, open_
 
 
-def _narrows(cand: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray, p: SegmentParams, res: float) -> np.ndarray:
+def _narrows(cand: np.ndarray, dist_cells: np.ndarray, jambs: np.ndarray, p: SegmentParams, res: float) -> np.ndarray:
     """Cheap first test: the clearance grows on both sides of the candidate, across its critical line.
 
     In a corridor of constant width every skeleton cell ties as a local
@@ -713,8 +720,8 @@ def _narrows(cand: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray, p: S
     h, w = dist_cells.shape
     r = cand[:, 0].astype(float)
     c = cand[:, 1].astype(float)
-    dr = r - nearest[0][cand[:, 0], cand[:, 1]]
-    dc = c - nearest[1][cand[:, 0], cand[:, 1]]
+    dr = r - jambs[0]
+    dc = c - jambs[1]
     norm = np.maximum(np.hypot(dr, dc), 1e-9)
     nr, nc = -dc / norm, dr / norm
     here = dist_cells[cand[:, 0], cand[:, 1]]
@@ -803,11 +810,14 @@ def _fill_labels(labels: np.ndarray, free: np.ndarray, p: SegmentParams, res: fl
     missing = free & (labels == 0)
     if not missing.any() or not (labels > 0).any():
         return labels
-    dist, (ir, ic) = edt_indices(labels == 0)
+    unlabelled = labels == 0
+    dist = edt(unlabelled)
     reach = max(p.gap_width, 2 * res) / res + 1
     take = missing & (dist <= reach)
     out = labels.copy()
-    out[take] = labels[ir[take], ic[take]]
+    tr, tc = np.nonzero(take)
+    ir, ic = nearest_at(unlabelled, dist, tr, tc)
+    out[tr, tc] = labels[ir, ic]
     return out
 
 
@@ -864,7 +874,8 @@ def _free_at(free: np.ndarray, rr: np.ndarray, cc: np.ndarray) -> np.ndarray:
     return out
 
 
-def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray,
+def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray,
+                   nearest: Callable[[np.ndarray, np.ndarray], np.ndarray],
                    p: SegmentParams, skeleton: np.ndarray, islands: np.ndarray, inner: np.ndarray) -> list[_Line]:
     """Door lines as the shortest crossings between two jambs, at any angle.
 
@@ -898,7 +909,7 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     if len(cand) == 0:
         return []
     s = cand.astype(float)
-    a = np.stack([nearest[0][cand[:, 0], cand[:, 1]], nearest[1][cand[:, 0], cand[:, 1]]], axis=1).astype(float)
+    a = nearest(cand[:, 0], cand[:, 1]).T.astype(float)
     d = s - a
     dn = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
     u = d / dn[:, None]
@@ -914,7 +925,8 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     k = np.arange(len(cand))
     br, bc = ri[k, first], ci[k, first]
     on_free = free[br, bc]
-    b = np.stack([np.where(on_free, nearest[0][br, bc], br), np.where(on_free, nearest[1][br, bc], bc)], axis=1).astype(float)
+    near_b = nearest(br, bc)
+    b = np.stack([np.where(on_free, near_b[0], br), np.where(on_free, near_b[1], bc)], axis=1).astype(float)
     ab = b - a
     span = np.hypot(ab[:, 0], ab[:, 1])
     width = (span - 1.0) * res

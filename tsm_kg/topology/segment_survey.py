@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from tsm_kg.topology.fastgrid import edt, edt_indices, first_occurrence
+from tsm_kg.topology.fastgrid import edt, first_occurrence, nearest_at
 
 __all__ = ["morphological", "distance", "voronoi", "grow", "renumber", "boundary_doors"]
 
@@ -123,10 +123,10 @@ def distance(free: np.ndarray, res: float, *, min_area: float, max_area: float) 
     return grow(best[2].astype(np.int32), free)
 
 
-def _crossings(free: np.ndarray, dist: np.ndarray, nearest: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _crossings(free: np.ndarray, dist: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Jambs (a, b) of the crossing through each cell: nearest obstacle, and the first obstacle beyond the cell."""
     s = cells.astype(float)
-    a = np.stack([nearest[0][cells[:, 0], cells[:, 1]], nearest[1][cells[:, 0], cells[:, 1]]], axis=1).astype(float)
+    a = nearest_at(free, dist, cells[:, 0], cells[:, 1]).T.astype(float)
     d = s - a
     u = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
     steps = np.arange(1, int(2 * dist[cells[:, 0], cells[:, 1]].max()) + 5, dtype=float)
@@ -158,7 +158,7 @@ def voronoi(free: np.ndarray, res: float, *, min_area: float, neighbourhood: flo
     from skimage.draw import line as draw_line
     from skimage.morphology import skeletonize
 
-    dist, nearest = edt_indices(free)
+    dist = edt(free)
     skeleton = skeletonize(free)
     neighbours = ndimage.convolve(skeleton.astype(np.uint8), np.ones((3, 3), np.uint8), mode="constant") - 1
     edge = skeleton & (neighbours == 2)
@@ -175,7 +175,7 @@ def voronoi(free: np.ndarray, res: float, *, min_area: float, neighbourhood: flo
     cut = np.zeros_like(free)
     if kept:
         pts = cells[kept]
-        a, b = _crossings(free, dist, nearest, pts)
+        a, b = _crossings(free, dist, pts)
         for (ar, ac), (br, bc), (sr, sc) in zip(a.astype(int), b.astype(int), pts):
             # The two lines from the critical point to its two basis points.
             for (r0, c0) in ((ar, ac), (br, bc)):
