@@ -9,7 +9,7 @@ to compare::
 A speed-up of the segmentation must leave its output unchanged; this checks
 that exactly: per plan (all 30, tuning and held-back) and method, the label
 image cell for cell, the openings (jambs, regions, width) and the room
-positions. ``--methods`` picks the methods (default: all, and ``passage+``,
+positions; ``--real`` adds MRPT's two laser maps. ``--methods`` picks the methods (default: all, and ``passage+``,
 the merging ``tsm-kg topology --auto`` runs).
 """
 
@@ -25,6 +25,18 @@ import numpy as np
 
 from tsm_kg.sim.floorplans import segmentation_set
 from tsm_kg.topology.segment import METHODS, segment
+
+
+class _RealMap:
+    """One of MRPT's laser maps, standing in for a case of the set (no truth)."""
+
+    def __init__(self, name: str, path: str):
+        self.name, self.path = name, path
+
+    def draw(self):
+        from tsm_kg.io.mrpt import load_mrpt_gridmap
+
+        return load_mrpt_gridmap(self.path), None, None
 
 
 def _run(case, method: str):
@@ -43,9 +55,15 @@ def main(argv: list[str] | None = None) -> int:
     group.add_argument("--compare", type=Path, help="compare this version's results with the folder's")
     parser.add_argument("--methods", default=",".join(("passage+",) + METHODS))
     parser.add_argument("--only", help="comma-separated case names")
+    parser.add_argument("--real", action="store_true",
+                        help="also MRPT's two laser maps (Debian package mrpt-common)")
     args = parser.parse_args(argv)
     methods = [m for m in args.methods.split(",") if m]
     cases = segmentation_set(None)
+    if args.real:
+        from segmentation import REAL_MAPS
+
+        cases += [_RealMap(name, path) for name, path in REAL_MAPS.items() if Path(path).is_file()]
     if args.only:
         keep = set(args.only.split(","))
         cases = [c for c in cases if c.name in keep]

@@ -8,7 +8,7 @@ from scipy import ndimage
 
 from tsm_kg.sim.floorplans import rasterise_plan, rotated, two_room_plan
 from tsm_kg.topology import fastgrid
-from tsm_kg.topology.fastgrid import edt, first_occurrence, nearest_at
+from tsm_kg.topology.fastgrid import dilate8, edt, first_occurrence, nearest_at, parts
 
 
 def _masks():
@@ -45,6 +45,27 @@ def test_edt_and_nearest_equal_scipy(k):
     rows, cols = np.nonzero(np.ones_like(mask))
     got = nearest_at(mask, mine, rows, cols)
     assert np.array_equal(got, ind[:, rows, cols])
+
+
+@pytest.mark.parametrize("k", range(len(MASKS)))
+def test_dilate8_equals_scipy(k):
+    for mask in (MASKS[k], ~MASKS[k]):
+        want = ndimage.binary_dilation(mask, structure=np.ones((3, 3), dtype=bool))
+        assert np.array_equal(dilate8(mask), want)
+
+
+@pytest.mark.parametrize("k", range(len(MASKS)))
+@pytest.mark.parametrize("eight", [False, True])
+def test_parts_partition_equals_scipy(k, eight):
+    structure = np.ones((3, 3), dtype=bool) if eight else None
+    for mask in (MASKS[k], ~MASKS[k]):
+        want, n_want = ndimage.label(mask, structure=structure)
+        got, n_got = parts(mask, eight)
+        assert n_got == n_want
+        assert np.array_equal(got == 0, want == 0)
+        # One to one between the two numberings.
+        pairs = {(int(a), int(b)) for a, b in zip(got[mask], want[mask])}
+        assert len(pairs) == n_want == len({a for a, _ in pairs}) == len({b for _, b in pairs})
 
 
 def test_nearest_breaks_ties_like_scipy():

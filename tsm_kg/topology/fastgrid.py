@@ -17,6 +17,9 @@ inputs.
   ``distance_transform_edt(mask, return_indices=True)`` at chosen cells
   only: which obstacle cell scipy names nearest, ties included (see there),
   found among the cells at exactly the known distance.
+* :func:`dilate8` is a binary dilation by the 3 x 3 square (OpenCV's).
+* :func:`parts` is ``scipy.ndimage.label``'s partition (OpenCV's, numbered
+  its own way).
 * :func:`first_occurrence` is the ``return_index`` part of
   ``numpy.unique(labels.ravel(), return_index=True)`` for non-negative
   integer labels, without sorting millions of cells.
@@ -64,6 +67,38 @@ def edt(mask: np.ndarray) -> np.ndarray:
     np.multiply(sq, sq, out=sq)
     np.rint(sq, out=sq)
     return np.sqrt(sq, out=sq)
+
+
+def dilate8(mask: np.ndarray) -> np.ndarray:
+    """``scipy.ndimage.binary_dilation(mask, structure=np.ones((3, 3)))``: each cell or one of its 8 neighbours set."""
+    from scipy import ndimage
+
+    mask = np.asarray(mask, dtype=bool)
+    cv2 = _cv2()
+    if cv2 is None or mask.ndim != 2 or mask.size == 0:
+        return ndimage.binary_dilation(mask, structure=np.ones((3, 3), dtype=bool))
+    # Outside the map counts as unset, as in scipy's default border.
+    out = cv2.dilate(np.ascontiguousarray(mask, dtype=np.uint8), np.ones((3, 3), np.uint8),
+                     borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return out.astype(bool)
+
+
+def parts(mask: np.ndarray, eight: bool) -> tuple[np.ndarray, int]:
+    """The connected parts of ``mask`` (4- or 8-connected): labels ``1..n`` and ``n``, as ``scipy.ndimage.label``.
+
+    The partition is scipy's; the numbering may differ (OpenCV's), so use
+    this only where a result does not depend on which part gets which number.
+    """
+    from scipy import ndimage
+
+    mask = np.asarray(mask, dtype=bool)
+    cv2 = _cv2()
+    if cv2 is None or mask.ndim != 2 or mask.size == 0 or mask.size >= 1 << 31:
+        structure = np.ones((3, 3), dtype=bool) if eight else ndimage.generate_binary_structure(2, 1)
+        return ndimage.label(mask, structure=structure)
+    n, labels = cv2.connectedComponents(np.ascontiguousarray(mask, dtype=np.uint8), connectivity=8 if eight else 4,
+                                        ltype=cv2.CV_32S)
+    return labels, int(n) - 1
 
 
 def _offsets_by_square(kmax: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -74,8 +74,8 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
 from collections.abc import Callable
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -83,8 +83,7 @@ import numpy as np
 from tsm_kg.errors import MapError
 from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from tsm_kg.topology.fastgrid import edt, first_occurrence, nearest_at
-
+from tsm_kg.topology.fastgrid import dilate8, edt, first_occurrence, nearest_at, parts
 
 #: The segmentation methods by name (see the module docstring and docs/topology-auto.md).
 METHODS = ("passage", "neck", "voronoi", "morphological", "distance")
@@ -573,17 +572,14 @@ def _merge_through_gaps(labels: np.ndarray, openings: list[Opening], grid: Occup
 
 def _clean(grid: OccupancyGrid, p: SegmentParams) -> np.ndarray:
     """Free space for segmenting: small occupied blobs removed, narrow gaps closed, tiny islands dropped."""
-    from scipy import ndimage
-
     res = grid.resolution
     occupied = grid.state == OCCUPIED
     free = grid.state == FREE
-    eight = np.ones((3, 3), dtype=bool)
     if p.clutter_area > 0 and occupied.any():
-        blobs, n = ndimage.label(occupied, structure=eight)
+        blobs, n = parts(occupied, eight=True)  # blob by blob: their numbering does not matter
         sizes = np.bincount(blobs.ravel()) * res * res
         # A blob touching unknown space is the edge of the map, not clutter.
-        unknown_near = ndimage.binary_dilation(~(free | occupied), structure=eight)
+        unknown_near = dilate8(~(free | occupied))
         touching = np.zeros(n + 1, dtype=bool)
         touching[np.unique(blobs[unknown_near & occupied])] = True
         small = (sizes < p.clutter_area) & ~touching
@@ -597,7 +593,7 @@ def _clean(grid: OccupancyGrid, p: SegmentParams) -> np.ndarray:
         reach = r + 0.5
         inside = edt(np.pad(free, 1))[1:-1, 1:-1] > reach
         free = free & (edt(~inside) <= reach) if inside.any() else inside
-    islands, _ = ndimage.label(free, structure=ndimage.generate_binary_structure(2, 1))
+    islands, _ = parts(free, eight=False)
     sizes = np.bincount(islands.ravel()) * res * res
     sizes[0] = 0
     if p.largest_component_only and sizes.size > 1:
@@ -844,7 +840,7 @@ def _island_mask(grid: OccupancyGrid, free: np.ndarray, p: SegmentParams) -> np.
     from scipy import ndimage
 
     res = float(grid.resolution)
-    pieces, n = ndimage.label(~free, structure=np.ones((3, 3), dtype=bool))
+    pieces, n = parts(~free, eight=True)  # each piece is judged on its own
     if n == 0:
         return np.zeros_like(free)
     anchored = np.zeros(n + 1, dtype=bool)
