@@ -10,7 +10,8 @@ Each timing runs in a fresh interpreter with one version on its path, warm
 the same load; the table gives each run, the medians and their ratio, and
 whether both versions gave the same labels, doors and room positions. The
 map is the one ``bench/segmentation.py --speed`` uses: ``office_7_r42``, a
-seeded office floor turned by 42 degrees, at 0.0146 m per cell.
+seeded office floor turned by 42 degrees, at 0.0146 m per cell; ``--mrpt``
+times one of MRPT's laser maps instead.
 """
 
 from __future__ import annotations
@@ -72,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--old", type=Path, help="the older version: a folder holding its tsm_kg package")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--methods", default="passage,passage+")
+    parser.add_argument("--mrpt", type=Path, help="time this MRPT grid map (.gridmap.gz) instead of the office")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     methods = [m for m in args.methods.split(",") if m]
@@ -84,11 +86,17 @@ def main(argv: list[str] | None = None) -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         old = args.old or _export(args.commit, Path(tmp) / "old")
-        plan = rotated(random_office(7), 42)
-        grid, _, _ = rasterise_plan(plan, resolution=0.0146, margin=0.2)
+        if args.mrpt:
+            from tsm_kg.io.mrpt import load_mrpt_gridmap
+
+            grid, name = load_mrpt_gridmap(args.mrpt), args.mrpt.name
+        else:
+            plan = rotated(random_office(7), 42)
+            grid, _, _ = rasterise_plan(plan, resolution=0.0146, margin=0.2)
+            name = plan.name
         map_file = Path(tmp) / "map.npz"
         np.savez(map_file, state=grid.state, resolution=grid.resolution, origin=np.asarray(grid.origin))
-        print(f"{grid.width} x {grid.height} cells at {grid.resolution} m ({plan.name}); "
+        print(f"{grid.width} x {grid.height} cells at {grid.resolution} m ({name}); "
               f"old: {args.commit or args.old}; {os.cpu_count()} cores")
         runs: dict[str, dict[str, list]] = {"old": {m: [] for m in methods}, "new": {m: [] for m in methods}}
         for k in range(args.repeats):

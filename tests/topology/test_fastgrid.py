@@ -108,3 +108,44 @@ def test_first_occurrence_equals_unique(labels):
     values, first = first_occurrence(labels)
     assert values.tolist() == want_values.tolist()
     assert first.tolist() == want_first.tolist()
+
+
+def _suppress_pairwise(order, mid, a, b, v, sup, share):
+    """The crossing suppression as a plain loop over pairs (what segment._suppress must equal)."""
+    import math
+
+    def crosses(p1, p2, q1, q2):
+        def orient(x, y, z):
+            return float((y[0] - x[0]) * (z[1] - x[1]) - (y[1] - x[1]) * (z[0] - x[0]))
+
+        return orient(q1, q2, p1) * orient(q1, q2, p2) < 0 and orient(p1, p2, q1) * orient(p1, p2, q2) < 0
+
+    kept = []
+    for i in order:
+        if not all(math.dist(mid[i], mid[j]) >= sup and not crosses(a[i], b[i], a[j], b[j]) for j in kept):
+            continue
+        if any(min(math.dist(e, f) for e in (a[i], b[i]) for f in (a[j], b[j])) <= share
+               and abs(float(v[i] @ v[j])) < 0.87 for j in kept):
+            continue
+        kept.append(i)
+    return kept
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_suppress_equals_the_pairwise_loop(seed):
+    from tsm_kg.topology.segment import _suppress
+
+    rng = np.random.default_rng(seed)
+    n = 120
+    a = rng.integers(0, 40, size=(n, 2)).astype(float)
+    b = a + rng.integers(-12, 13, size=(n, 2))
+    b[(b == a).all(axis=1), 0] += 1  # no zero-length crossing
+    mid = (a + b) / 2
+    span = np.hypot(*(b - a).T)
+    v = (b - a) / span[:, None]
+    order = list(rng.permutation(n))
+    # Thresholds that distances on the half-cell lattice hit exactly (5 = |(3, 4)|, 2.5 = |(1.5, 2)|).
+    for sup, share in ((5.0, 2.0), (2.5, 5.0), (6.3, 1.0)):
+        want = _suppress_pairwise(order, mid, a, b, v, sup, share)
+        assert want  # the first crossing is always kept
+        assert _suppress(order, mid, a, b, v, sup, share) == want

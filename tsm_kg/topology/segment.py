@@ -1013,19 +1013,7 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     order = sorted(np.flatnonzero(accept),
                    key=lambda i: (not double[i], not pair[i], int(round(float(width[i]) / res)), float(depth[i]),
                                   tuple(s[i])))
-    kept: list[int] = []
-    sup = p.suppress_distance / res
-    share = 0.25 / res
-    for i in order:
-        if not all(math.dist(mid[i], mid[j]) >= sup and not _crosses(a[i], b[i], a[j], b[j]) for j in kept):
-            continue
-        # A partition's end is the shared jamb of the doors on either side of
-        # it, in line with each other; a crossing from it at an angle (across
-        # the corridor to the wall opposite) is no door of its own.
-        if any(min(math.dist(e, f) for e in (a[i], b[i]) for f in (a[j], b[j])) <= share
-               and abs(float(v[i] @ v[j])) < 0.87 for j in kept):
-            continue
-        kept.append(i)
+    kept = _suppress(order, mid, a, b, v, p.suppress_distance / res, 0.25 / res)
     found = []
     for i in sorted(kept, key=lambda i: tuple(s[i])):
         ar, ac = int(a[i, 0]), int(a[i, 1])
@@ -1041,14 +1029,81 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     return found
 
 
-def _crosses(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> bool:
-    """Whether segments p1-p2 and q1-q2 cross (touching ends do not count)."""
-    def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
-        return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+def _suppress(order: list[int], mid: np.ndarray, a: np.ndarray, b: np.ndarray, v: np.ndarray,
+              sup: float, share: float) -> list[int]:
+    """Keep crossings in ``order`` unless one kept before is too close, crosses it, or shares its jamb at an angle.
 
-    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
-    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
-    return d1 * d2 < 0 and d3 * d4 < 0
+    A crossing is dropped when a kept one has its midpoint nearer than
+    ``sup`` cells or crosses it, or when the two have jambs within ``share``
+    cells and are not in line (|cos| < 0.87): a partition's end is the shared
+    jamb of the doors on either side of it, in line with each other; a
+    crossing from it at an angle (across the corridor to the wall opposite)
+    is no door of its own.
+
+    Each candidate is tested against all kept ones at once. Jambs sit on
+    cells and midpoints on half cells, so the squared distances and the
+    crossing tests are exact in floating point; only where a distance or a
+    cosine falls within rounding of its threshold is the one pair measured
+    again the scalar way (``math.dist``, ``@``), so the result is that of the
+    pairwise loop.
+    """
+    n = len(order)
+    k_mid = np.empty((n, 2))
+    k_a = np.empty((n, 2))
+    k_b = np.empty((n, 2))
+    k_v = np.empty((n, 2))
+    kept: list[int] = []
+    m = 0
+
+    def near(d2: np.ndarray, limit: float, scalar) -> np.ndarray:
+        d = np.sqrt(d2)
+        close = np.abs(d - limit) <= 1e-9 * max(limit, 1.0)
+        out = d < limit
+        for t in np.flatnonzero(close):
+            out[t] = scalar(int(t)) < limit
+        return out
+
+    for i in order:
+        if m:
+            dm2 = (k_mid[:m, 0] - mid[i, 0]) ** 2 + (k_mid[:m, 1] - mid[i, 1]) ** 2
+            too_close = near(dm2, sup, lambda t: math.dist(mid[i], mid[kept[t]]))
+            if too_close.any() or _crosses_many(a[i], b[i], k_a[:m], k_b[:m]).any():
+                continue
+            jd2 = np.minimum.reduce([(e[0] - f[:m, 0]) ** 2 + (e[1] - f[:m, 1]) ** 2
+                                     for e in (a[i], b[i]) for f in (k_a, k_b)])
+            sharing = _share_exact(np.sqrt(jd2) <= share, jd2, share, i, kept, a, b)
+            cos = np.abs(v[i, 0] * k_v[:m, 0] + v[i, 1] * k_v[:m, 1])
+            angled = cos < 0.87
+            for t in np.flatnonzero(np.abs(cos - 0.87) <= 1e-12):
+                angled[t] = abs(float(v[i] @ v[kept[t]])) < 0.87
+            if (sharing & angled).any():
+                continue
+        k_mid[m], k_a[m], k_b[m], k_v[m] = mid[i], a[i], b[i], v[i]
+        kept.append(i)
+        m += 1
+    return kept
+
+
+def _share_exact(sharing: np.ndarray, jd2: np.ndarray, share: float, i: int, kept: list[int],
+                 a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``sharing`` with the pairs whose jamb distance lies within rounding of ``share`` measured with ``math.dist``."""
+    d = np.sqrt(jd2)
+    for t in np.flatnonzero(np.abs(d - share) <= 1e-9 * max(share, 1.0)):
+        j = kept[int(t)]
+        sharing[t] = min(math.dist(e, f) for e in (a[i], b[i]) for f in (a[j], b[j])) <= share
+    return sharing
+
+
+def _crosses_many(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Whether segment p1-p2 crosses each segment q1-q2 (rows); touching ends do not count."""
+    def orient(a0, a1, b0, b1, c0, c1):
+        return (b0 - a0) * (c1 - a1) - (b1 - a1) * (c0 - a0)
+
+    d1 = orient(q1[:, 0], q1[:, 1], q2[:, 0], q2[:, 1], p1[0], p1[1])
+    d2 = orient(q1[:, 0], q1[:, 1], q2[:, 0], q2[:, 1], p2[0], p2[1])
+    d3 = orient(p1[0], p1[1], p2[0], p2[1], q1[:, 0], q1[:, 1])
+    d4 = orient(p1[0], p1[1], p2[0], p2[1], q2[:, 0], q2[:, 1])
+    return (d1 * d2 < 0) & (d3 * d4 < 0)
 
 
 # --------------------------------------------------------------------------- the survey's methods
