@@ -74,6 +74,7 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
@@ -82,7 +83,7 @@ import numpy as np
 from tsm_kg.errors import MapError
 from tsm_kg.model.annotation import Annotation, DoorSpec, RoomSpec
 from tsm_kg.model.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-
+from tsm_kg.topology.fastgrid import dilate8, edt, first_occurrence, nearest_at, parts
 
 #: The segmentation methods by name (see the module docstring and docs/topology-auto.md).
 METHODS = ("passage", "neck", "voronoi", "morphological", "distance")
@@ -357,19 +358,33 @@ def segment(grid: OccupancyGrid, params: SegmentParams | None = None, **override
 
 
 def _segment(grid: OccupancyGrid, p: SegmentParams) -> Segmentation:
-    from scipy import ndimage
-
     res = float(grid.resolution)
     free = _clean(grid, p)
     if not free.any():
         return Segmentation(np.zeros(grid.state.shape, np.int32), (), ())
     if p.method in ("voronoi", "morphological", "distance"):
         return _from_labels(grid, free, p)
-    dist_cells, nearest = ndimage.distance_transform_edt(free, return_indices=True)
-    if p.method == "neck":
-        lines = _critical_lines(free, dist_cells, nearest, res, p)
-    else:
-        lines = _passage_lines(grid, free, dist_cells, nearest, p)
+    from concurrent.futures import ThreadPoolExecutor
+
+    from skimage.morphology import skeletonize
+
+    # The thinning is the longest single step and releases the GIL: it runs
+    # beside the distance transforms and the wall tests, which do not need it.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        thinning = pool.submit(skeletonize, free)
+        dist_cells = edt(free)
+
+        def nearest(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+            # Asked at a few thousand cells, not transformed for millions.
+            return nearest_at(free, dist_cells, rows, cols)
+
+        if p.method == "neck":
+            lines = _critical_lines(free, dist_cells, nearest, res, p, thinning.result())
+        else:
+            islands = _island_mask(grid, free, p)
+            # Unknown space behind an outer wall is no part of a wall's thickness.
+            inner = edt(~free & (grid.state == OCCUPIED))
+            lines = _passage_lines(grid, free, dist_cells, nearest, p, thinning.result(), islands, inner)
     return _regions(grid, free, dist_cells, lines, p)
 
 
@@ -440,8 +455,7 @@ def _regions(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray, line
     root_of = np.array([find(i) for i in range(n_raw + 1)], dtype=np.int64)
     merged = root_of[raw]
     merged[raw == 0] = 0
-    flat = merged.ravel()
-    uniq, first_index = np.unique(flat, return_index=True)
+    uniq, first_index = first_occurrence(merged)
     # A region with no door is reachable only through a gap narrower than
     # gap_width (the inside of a table's outline, a pocket of laser fringe):
     # not a room, unless it is the largest, the room of a door-less map.
@@ -516,11 +530,20 @@ def _merge_through_gaps(labels: np.ndarray, openings: list[Opening], grid: Occup
     # cells leaking past a jamb into a neighbour's region do not matter (the
     # builder asks only that no two room positions share a region).
     has = (labels > 0) & (comp > 0)
-    pairs, counts = np.unique(np.stack([labels[has], comp[has]]), axis=1, return_counts=True)
     main: dict[int, tuple[int, int]] = {}
-    for (k, c), m in zip(pairs.T.tolist(), counts.tolist()):
-        if k not in main or m > main[k][1]:
-            main[k] = (c, m)
+    if (n + 1) * (n_comp + 1) <= 1 << 24:
+        # Count the (room, component) pairs in one table rather than sorting
+        # millions of pairs; the first largest component per room wins, as below.
+        table = np.bincount(labels[has].astype(np.int64) * (n_comp + 1) + comp[has],
+                            minlength=(n + 1) * (n_comp + 1)).reshape(n + 1, n_comp + 1)
+        for k in np.flatnonzero(table.any(axis=1)).tolist():
+            c = int(np.argmax(table[k]))
+            main[k] = (c, int(table[k, c]))
+    else:
+        pairs, counts = np.unique(np.stack([labels[has], comp[has]]), axis=1, return_counts=True)
+        for (k, c), m in zip(pairs.T.tolist(), counts.tolist()):
+            if k not in main or m > main[k][1]:
+                main[k] = (c, m)
     owner: dict[int, int] = {}
     for k in sorted(main):
         c = main[k][0]
@@ -534,7 +557,7 @@ def _merge_through_gaps(labels: np.ndarray, openings: list[Opening], grid: Occup
     if (roots == np.arange(n + 1)).all():
         return labels, openings
     merged = roots[labels]
-    uniq, first = np.unique(merged.ravel(), return_index=True)
+    uniq, first = first_occurrence(merged)
     order = [int(r) for _, r in sorted((int(f), int(r)) for r, f in zip(uniq, first) if r != 0)]
     lut = np.zeros(n + 1, dtype=np.int32)
     for new_id, r in enumerate(order, start=1):
@@ -549,17 +572,14 @@ def _merge_through_gaps(labels: np.ndarray, openings: list[Opening], grid: Occup
 
 def _clean(grid: OccupancyGrid, p: SegmentParams) -> np.ndarray:
     """Free space for segmenting: small occupied blobs removed, narrow gaps closed, tiny islands dropped."""
-    from scipy import ndimage
-
     res = grid.resolution
     occupied = grid.state == OCCUPIED
     free = grid.state == FREE
-    eight = np.ones((3, 3), dtype=bool)
     if p.clutter_area > 0 and occupied.any():
-        blobs, n = ndimage.label(occupied, structure=eight)
+        blobs, n = parts(occupied, eight=True)  # blob by blob: their numbering does not matter
         sizes = np.bincount(blobs.ravel()) * res * res
         # A blob touching unknown space is the edge of the map, not clutter.
-        unknown_near = ndimage.binary_dilation(~(free | occupied), structure=eight)
+        unknown_near = dilate8(~(free | occupied))
         touching = np.zeros(n + 1, dtype=bool)
         touching[np.unique(blobs[unknown_near & occupied])] = True
         small = (sizes < p.clutter_area) & ~touching
@@ -571,9 +591,9 @@ def _clean(grid: OccupancyGrid, p: SegmentParams) -> np.ndarray:
         # disc's tips to three cells rather than one), by two distance
         # transforms: much faster than the morphology with a large disc.
         reach = r + 0.5
-        inside = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] > reach
-        free = free & (ndimage.distance_transform_edt(~inside) <= reach) if inside.any() else inside
-    islands, _ = ndimage.label(free, structure=ndimage.generate_binary_structure(2, 1))
+        inside = edt(np.pad(free, 1))[1:-1, 1:-1] > reach
+        free = free & (edt(~inside) <= reach) if inside.any() else inside
+    islands, _ = parts(free, eight=False)
     sizes = np.bincount(islands.ravel()) * res * res
     sizes[0] = 0
     if p.largest_component_only and sizes.size > 1:
@@ -600,24 +620,24 @@ class _Line:
 
 
 def _critical_lines(
-    free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray, res: float, p: SegmentParams
+    free: np.ndarray, dist_cells: np.ndarray, nearest: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    res: float, p: SegmentParams, skeleton: np.ndarray,
 ) -> list[_Line]:
     from scipy import ndimage
     from skimage.draw import line as draw_line
-    from skimage.morphology import skeletonize
 
-    skeleton = skeletonize(free)
     clearance = np.where(skeleton, dist_cells * res, np.inf)
     k = max(1, int(round(p.critical_radius / res)))
     local_min = clearance <= ndimage.minimum_filter(clearance, size=2 * k + 1, mode="constant", cval=np.inf)
     lo, hi = p.min_door_width / 2, p.max_door_width / 2 + res
     cand = np.argwhere(skeleton & local_min & (clearance >= lo) & (clearance <= hi))
-    cand = cand[_narrows(cand, dist_cells, nearest, p, res)]
+    jambs = nearest(cand[:, 0], cand[:, 1])
+    narrow = _narrows(cand, dist_cells, jambs, p, res)
+    cand, jambs = cand[narrow], jambs[:, narrow]
     walls = _wall_mask(free, p, res)
     found: list[_Line] = []
     h, w = free.shape
-    for r, c in cand:
-        ar, ac = nearest[0, r, c], nearest[1, r, c]
+    for (r, c), ar, ac in zip(cand, jambs[0], jambs[1]):
         d = math.hypot(r - ar, c - ac)
         if d == 0:
             continue
@@ -685,7 +705,7 @@ def _border_counts(labels: np.ndarray, state: np.ndarray, n: int) -> tuple[np.nd
     return walled, open_
 
 
-def _narrows(cand: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray, p: SegmentParams, res: float) -> np.ndarray:
+def _narrows(cand: np.ndarray, dist_cells: np.ndarray, jambs: np.ndarray, p: SegmentParams, res: float) -> np.ndarray:
     """Cheap first test: the clearance grows on both sides of the candidate, across its critical line.
 
     In a corridor of constant width every skeleton cell ties as a local
@@ -696,8 +716,8 @@ def _narrows(cand: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray, p: S
     h, w = dist_cells.shape
     r = cand[:, 0].astype(float)
     c = cand[:, 1].astype(float)
-    dr = r - nearest[0][cand[:, 0], cand[:, 1]]
-    dc = c - nearest[1][cand[:, 0], cand[:, 1]]
+    dr = r - jambs[0]
+    dc = c - jambs[1]
     norm = np.maximum(np.hypot(dr, dc), 1e-9)
     nr, nc = -dc / norm, dr / norm
     here = dist_cells[cand[:, 0], cand[:, 1]]
@@ -783,16 +803,17 @@ def _sides(raw: np.ndarray, line: _Line) -> tuple[int, int] | None:
 
 def _fill_labels(labels: np.ndarray, free: np.ndarray, p: SegmentParams, res: float) -> np.ndarray:
     """Give free cells the cleaning or the cuts left unlabelled the label of the nearest room cell nearby."""
-    from scipy import ndimage
-
     missing = free & (labels == 0)
     if not missing.any() or not (labels > 0).any():
         return labels
-    dist, (ir, ic) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    unlabelled = labels == 0
+    dist = edt(unlabelled)
     reach = max(p.gap_width, 2 * res) / res + 1
     take = missing & (dist <= reach)
     out = labels.copy()
-    out[take] = labels[ir[take], ic[take]]
+    tr, tc = np.nonzero(take)
+    ir, ic = nearest_at(unlabelled, dist, tr, tc)
+    out[tr, tc] = labels[ir, ic]
     return out
 
 
@@ -805,10 +826,8 @@ def _world(grid: OccupancyGrid, r: float, c: float) -> tuple[float, float]:
 
 def _deepest(labels: np.ndarray, label: int, box: tuple[slice, slice], grid: OccupancyGrid) -> tuple[float, float]:
     """The cell of region ``label`` farthest from the region's border (first in scan order on ties)."""
-    from scipy import ndimage
-
     mask = labels[box] == label
-    dist = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
+    dist = edt(np.pad(mask, 1))[1:-1, 1:-1]
     r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
     return _world(grid, float(r + box[0].start), float(c + box[1].start))
 
@@ -821,7 +840,7 @@ def _island_mask(grid: OccupancyGrid, free: np.ndarray, p: SegmentParams) -> np.
     from scipy import ndimage
 
     res = float(grid.resolution)
-    pieces, n = ndimage.label(~free, structure=np.ones((3, 3), dtype=bool))
+    pieces, n = parts(~free, eight=True)  # each piece is judged on its own
     if n == 0:
         return np.zeros_like(free)
     anchored = np.zeros(n + 1, dtype=bool)
@@ -835,7 +854,7 @@ def _island_mask(grid: OccupancyGrid, free: np.ndarray, p: SegmentParams) -> np.
                 anchored[i] = extent >= p.island_extent
                 continue
             # A wall stub between doors is thin; furniture is a solid block.
-            inner = ndimage.distance_transform_edt(np.pad(pieces[sl] == i, 1))
+            inner = edt(np.pad(pieces[sl] == i, 1))
             anchored[i] = 2 * float(inner.max()) * res < p.wall_max_thickness
     anchored[0] = True
     return ~anchored[pieces]
@@ -851,8 +870,9 @@ def _free_at(free: np.ndarray, rr: np.ndarray, cc: np.ndarray) -> np.ndarray:
     return out
 
 
-def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray, nearest: np.ndarray,
-                   p: SegmentParams) -> list[_Line]:
+def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray,
+                   nearest: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                   p: SegmentParams, skeleton: np.ndarray, islands: np.ndarray, inner: np.ndarray) -> list[_Line]:
     """Door lines as the shortest crossings between two jambs, at any angle.
 
     Every medial-axis cell whose clearance is half a door width proposes the
@@ -877,17 +897,15 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     then the narrowest.
     """
     from skimage.draw import line as draw_line
-    from skimage.morphology import skeletonize
 
     res = float(grid.resolution)
     lo = p.min_door_width / 2 / res - 1.0
     hi = p.max_door_width / 2 / res + 1.5
-    skeleton = skeletonize(free)
     cand = np.argwhere(skeleton & (dist_cells >= max(lo, 1.0)) & (dist_cells <= hi))
     if len(cand) == 0:
         return []
     s = cand.astype(float)
-    a = np.stack([nearest[0][cand[:, 0], cand[:, 1]], nearest[1][cand[:, 0], cand[:, 1]]], axis=1).astype(float)
+    a = nearest(cand[:, 0], cand[:, 1]).T.astype(float)
     d = s - a
     dn = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
     u = d / dn[:, None]
@@ -903,7 +921,8 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     k = np.arange(len(cand))
     br, bc = ri[k, first], ci[k, first]
     on_free = free[br, bc]
-    b = np.stack([np.where(on_free, nearest[0][br, bc], br), np.where(on_free, nearest[1][br, bc], bc)], axis=1).astype(float)
+    near_b = nearest(br, bc)
+    b = np.stack([np.where(on_free, near_b[0], br), np.where(on_free, near_b[1], bc)], axis=1).astype(float)
     ab = b - a
     span = np.hypot(ab[:, 0], ab[:, 1])
     width = (span - 1.0) * res
@@ -911,18 +930,13 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     # The medial cell sits midway and the crossing is as short as its clearance allows
     # (a slanted line across a corridor is longer than twice the clearance).
     ok = has & (span > 1) & (db <= dn + 2.0) & (width >= p.min_door_width) & (width <= p.max_door_width)
-    islands = _island_mask(grid, free, p)
     ai, bi = a.astype(np.int64), b.astype(np.int64)
     ok &= ~islands[ai[:, 0], ai[:, 1]] & ~islands[bi[:, 0], bi[:, 1]]
     idx = np.flatnonzero(ok)
     if idx.size == 0:
         return []
     # A jamb is on a wall, not on a block of furniture standing against one:
-    # near it, the obstacle is no thicker than a wall.
-    from scipy import ndimage
-
-    # Unknown space behind an outer wall is no part of the wall's thickness.
-    inner = ndimage.distance_transform_edt(~free & (grid.state == OCCUPIED))
+    # near it, the obstacle is no thicker than a wall (``inner``: depth into walls).
     thin = (_thickness(inner, a[idx], 0.45 / res) * res < p.wall_max_thickness) & \
            (_thickness(inner, b[idx], 0.45 / res) * res < p.wall_max_thickness)
     idx = idx[thin]
@@ -999,19 +1013,7 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     order = sorted(np.flatnonzero(accept),
                    key=lambda i: (not double[i], not pair[i], int(round(float(width[i]) / res)), float(depth[i]),
                                   tuple(s[i])))
-    kept: list[int] = []
-    sup = p.suppress_distance / res
-    share = 0.25 / res
-    for i in order:
-        if not all(math.dist(mid[i], mid[j]) >= sup and not _crosses(a[i], b[i], a[j], b[j]) for j in kept):
-            continue
-        # A partition's end is the shared jamb of the doors on either side of
-        # it, in line with each other; a crossing from it at an angle (across
-        # the corridor to the wall opposite) is no door of its own.
-        if any(min(math.dist(e, f) for e in (a[i], b[i]) for f in (a[j], b[j])) <= share
-               and abs(float(v[i] @ v[j])) < 0.87 for j in kept):
-            continue
-        kept.append(i)
+    kept = _suppress(order, mid, a, b, v, p.suppress_distance / res, 0.25 / res)
     found = []
     for i in sorted(kept, key=lambda i: tuple(s[i])):
         ar, ac = int(a[i, 0]), int(a[i, 1])
@@ -1027,14 +1029,81 @@ def _passage_lines(grid: OccupancyGrid, free: np.ndarray, dist_cells: np.ndarray
     return found
 
 
-def _crosses(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> bool:
-    """Whether segments p1-p2 and q1-q2 cross (touching ends do not count)."""
-    def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
-        return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+def _suppress(order: list[int], mid: np.ndarray, a: np.ndarray, b: np.ndarray, v: np.ndarray,
+              sup: float, share: float) -> list[int]:
+    """Keep crossings in ``order`` unless one kept before is too close, crosses it, or shares its jamb at an angle.
 
-    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
-    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
-    return d1 * d2 < 0 and d3 * d4 < 0
+    A crossing is dropped when a kept one has its midpoint nearer than
+    ``sup`` cells or crosses it, or when the two have jambs within ``share``
+    cells and are not in line (|cos| < 0.87): a partition's end is the shared
+    jamb of the doors on either side of it, in line with each other; a
+    crossing from it at an angle (across the corridor to the wall opposite)
+    is no door of its own.
+
+    Each candidate is tested against all kept ones at once. Jambs sit on
+    cells and midpoints on half cells, so the squared distances and the
+    crossing tests are exact in floating point; only where a distance or a
+    cosine falls within rounding of its threshold is the one pair measured
+    again the scalar way (``math.dist``, ``@``), so the result is that of the
+    pairwise loop.
+    """
+    n = len(order)
+    k_mid = np.empty((n, 2))
+    k_a = np.empty((n, 2))
+    k_b = np.empty((n, 2))
+    k_v = np.empty((n, 2))
+    kept: list[int] = []
+    m = 0
+
+    def near(d2: np.ndarray, limit: float, scalar) -> np.ndarray:
+        d = np.sqrt(d2)
+        close = np.abs(d - limit) <= 1e-9 * max(limit, 1.0)
+        out = d < limit
+        for t in np.flatnonzero(close):
+            out[t] = scalar(int(t)) < limit
+        return out
+
+    for i in order:
+        if m:
+            dm2 = (k_mid[:m, 0] - mid[i, 0]) ** 2 + (k_mid[:m, 1] - mid[i, 1]) ** 2
+            too_close = near(dm2, sup, lambda t: math.dist(mid[i], mid[kept[t]]))
+            if too_close.any() or _crosses_many(a[i], b[i], k_a[:m], k_b[:m]).any():
+                continue
+            jd2 = np.minimum.reduce([(e[0] - f[:m, 0]) ** 2 + (e[1] - f[:m, 1]) ** 2
+                                     for e in (a[i], b[i]) for f in (k_a, k_b)])
+            sharing = _share_exact(np.sqrt(jd2) <= share, jd2, share, i, kept, a, b)
+            cos = np.abs(v[i, 0] * k_v[:m, 0] + v[i, 1] * k_v[:m, 1])
+            angled = cos < 0.87
+            for t in np.flatnonzero(np.abs(cos - 0.87) <= 1e-12):
+                angled[t] = abs(float(v[i] @ v[kept[t]])) < 0.87
+            if (sharing & angled).any():
+                continue
+        k_mid[m], k_a[m], k_b[m], k_v[m] = mid[i], a[i], b[i], v[i]
+        kept.append(i)
+        m += 1
+    return kept
+
+
+def _share_exact(sharing: np.ndarray, jd2: np.ndarray, share: float, i: int, kept: list[int],
+                 a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``sharing`` with the pairs whose jamb distance lies within rounding of ``share`` measured with ``math.dist``."""
+    d = np.sqrt(jd2)
+    for t in np.flatnonzero(np.abs(d - share) <= 1e-9 * max(share, 1.0)):
+        j = kept[int(t)]
+        sharing[t] = min(math.dist(e, f) for e in (a[i], b[i]) for f in (a[j], b[j])) <= share
+    return sharing
+
+
+def _crosses_many(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Whether segment p1-p2 crosses each segment q1-q2 (rows); touching ends do not count."""
+    def orient(a0, a1, b0, b1, c0, c1):
+        return (b0 - a0) * (c1 - a1) - (b1 - a1) * (c0 - a0)
+
+    d1 = orient(q1[:, 0], q1[:, 1], q2[:, 0], q2[:, 1], p1[0], p1[1])
+    d2 = orient(q1[:, 0], q1[:, 1], q2[:, 0], q2[:, 1], p2[0], p2[1])
+    d3 = orient(p1[0], p1[1], p2[0], p2[1], q1[:, 0], q1[:, 1])
+    d4 = orient(p1[0], p1[1], p2[0], p2[1], q2[:, 0], q2[:, 1])
+    return (d1 * d2 < 0) & (d3 * d4 < 0)
 
 
 # --------------------------------------------------------------------------- the survey's methods
