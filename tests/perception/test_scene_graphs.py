@@ -638,3 +638,57 @@ def test_support_rule_by_hand():
     assert supported(2, 1, 3) and not supported(2, 2, 6)  # 2/3 of the frames that look there; 2/6 is too few
     assert supported(3, 3, 12) and not supported(3, 3, 12, min_groups=4)  # three keyframe groups
     assert supported(5, 1, 4)  # seen in more frames than counted as covering: share 1
+
+
+class Counting:
+    """``scannet-labels``, counting the frames it is asked to detect in."""
+
+    name = "counting"
+
+    def __init__(self):
+        self.inner = get_detector("scannet-labels", label_names=LABELS)
+        self.calls = 0
+
+    def detect(self, frame):
+        self.calls += 1
+        return self.inner.detect(frame)
+
+
+def test_support_views_detect_garbage_frames_halfway_between_anchors(room_frames):
+    seq = Sequence(room_frames)
+    plain_detector, views_detector = Counting(), Counting()
+    plain = build_room_graph(seq, PerceptionParams(view_threshold=0.0), plain_detector, progress=False,
+                             word_similarity=cheap_words)  # fmt: skip
+    views = build_room_graph(seq, PerceptionParams(), views_detector, progress=False, word_similarity=cheap_words)
+    p, v = plain.report, views.report
+    assert p.support_views == 0 and plain_detector.calls == p.kge_kept == p.detected
+    # KGE's own roles do not change; some of its garbage frames are detected as well
+    assert (v.keyframes, v.anchor_frames, v.garbage_frames) == (p.keyframes, p.anchor_frames, p.garbage_frames)
+    assert 0 < v.support_views < v.garbage_frames and views_detector.calls == v.detected == p.detected + v.support_views
+    assert v.as_dict()["support_views"] == v.support_views
+    assert _labels(views) == _labels(plain) == ["chair", "cup", "table"]
+    assert v.groups == p.groups  # a view adds observations, not keyframe groups
+
+
+def test_a_still_camera_gives_no_support_views(room_frames):
+    still = [Frame(i, i / 30, f.color, f.depth, room_frames[0].cam2world, f.color_intrinsics, f.depth_intrinsics,
+                   f.labels, f.instances) for i, f in enumerate([room_frames[0]] * 12)]  # fmt: skip
+    detector = Counting()
+    result = build_room_graph(Sequence(still), PerceptionParams(), detector, progress=False,
+                              word_similarity=cheap_words)  # fmt: skip
+    assert result.report.support_views == 0 and detector.calls == 1 == result.report.keyframes
+
+
+def test_pieces_of_one_label_pool_their_support_before_other_rivals_fold():
+    from tsm_kg.perception.support import supported
+
+    g = GlobalSceneGraph(word_similarity=cheap_words)
+    # one frame shows two vase pieces on one spot (boxes apart: no split host) and a cup read there too
+    g.merge([_view(1, (0, 0, 0.8), (0.15, 0.15, 1.1), "vase"), _view(5, (0.01, 0, 0.8), (0.15, 0.14, 1.08), "vase")])
+    g.merge([_view(2, (0, 0, 0.8), (0.15, 0.15, 1.1), "cup")])
+    assert sorted(n.label for n in g.nodes.values()) == ["cup", "vase", "vase"]
+    assert g.resolve_overlaps(same_label=True) == 1
+    assert sorted(n.label for n in g.nodes.values()) == ["cup", "vase"]
+    assert g.resolve_overlaps() == 1 and [n.label for n in g.nodes.values()] == ["vase"]
+    # why before the support test: pieces seen in 3 and 2 of the 9 frames covering the spot each fail it, pooled they pass
+    assert not supported(3, 1, 9) and not supported(2, 1, 9) and supported(3 + 2, 1, 9)

@@ -114,3 +114,14 @@ def test_loop_drive_split_by_the_log(small_inputs, kit, tmp_path):
     with pytest.raises(ValueError, match="look must be 'loop' or 'spin'"):
         explore_cached(kit.small_house(), tmp_path / "bad", dataclasses.replace(s, look="stare"))
     assert ExploreSettings().look == "spin"
+
+
+def test_the_held_back_apartment_can_be_driven_through_every_door():
+    # its sofa once stood across door_5 and a chair and a plant in two other ways in: the drive stopped at the door
+    from tsm_kg.sim import explore
+    from tsm_kg.sim.apartment import apartment
+
+    house = apartment()
+    _drive, order, passed, _cases = explore._drive_house(house, ExploreSettings())
+    assert sorted(order) == sorted(r.id for r in house.rooms)
+    assert set(passed) == {d.id for d in house.doors}

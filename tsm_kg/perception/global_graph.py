@@ -685,7 +685,8 @@ class GlobalSceneGraph:
         self._join(best[1], node, drop=False)
         return best[1].key
 
-    def resolve_overlaps(self, min_overlap: float = 0.5, min_area_ratio: float = 0.25) -> int:
+    def resolve_overlaps(self, min_overlap: float = 0.5, min_area_ratio: float = 0.25, *,
+                         same_label: bool = False) -> int:
         """Fold nodes that are rival readings of one object into the better supported one; return how many went.
 
         Two nodes (their :meth:`~GlobalNode.core` extents) are rivals when
@@ -699,7 +700,8 @@ class GlobalSceneGraph:
         (heights apart), a chair under a table or a book in a shelf (far
         smaller footprints, other labels) are not. The node observed more
         often survives (the older on a tie) and takes the other's votes, so
-        the majority label wins.
+        the majority label wins. With ``same_label``, only nodes of one label
+        are folded.
         """
         folded = 0
         changed = True
@@ -712,6 +714,8 @@ class GlobalSceneGraph:
                     if other_key == key or other_key not in self.nodes:
                         continue
                     other = self.nodes[other_key]
+                    if same_label and node.label != other.label:
+                        continue
                     if not _rivals(n_lo, n_hi, *other.core(), node.label == other.label, min_overlap, min_area_ratio):
                         continue
                     keep, gone = sorted((node, other), key=lambda n: (-n.observations, n.key))

@@ -51,6 +51,7 @@ from tsm_kg.perception.abir import ABIR_MODES, AbirParams, AdaptiveAbirParams, m
 from tsm_kg.perception.detectors.base import Detector, get_detector
 from tsm_kg.perception.global_graph import GlobalSceneGraph
 from tsm_kg.perception.kge import FrameRole, Kge, KgeParams
+from tsm_kg.perception.kge import overlap as kge_overlap
 from tsm_kg.perception.local_graph import build_local_graph
 from tsm_kg.perception.prior import default_prior, load_prior
 from tsm_kg.perception.relations import ObjectBox, RelationParams, combine_relations, geometric_relations
@@ -79,6 +80,13 @@ class PerceptionParams:
     anchor_threshold, keyframe_threshold, overlap_points
         KGE: ``t_anchor`` (0.68), ``t_keyframe`` (0.3, not in the paper) and
         the points sampled per overlap (1000).
+    view_threshold
+        A garbage frame (KGE's) that overlaps the last detected frame less
+        than this is detected too, as a *support view* (0.84, halfway between
+        ``t_anchor`` and 1; 0 turns it off): it adds observations and cover to
+        the nodes, not a keyframe group. KGE's anchors leave each place seen
+        about ``1 / (1 - t_anchor)`` = 3 times a pass, too few for the support
+        rule to tell a real object a noisy detector missed once from a blob.
     object_threshold
         SDR: detections whose best score is below it are rejected (0.25,
         Table 2's object detection threshold).
@@ -135,6 +143,7 @@ class PerceptionParams:
     anchor_threshold: float = KgeParams.anchor_threshold
     keyframe_threshold: float = KgeParams.keyframe_threshold
     overlap_points: int = KgeParams.n_points
+    view_threshold: float = 0.84
     object_threshold: float = 0.25
     ignore: tuple[str, ...] = tuple(sorted(DEFAULT_IGNORE))
     also_ignore: tuple[str, ...] = ()
@@ -175,7 +184,7 @@ class PerceptionParams:
 
     def __post_init__(self) -> None:
         for name in ("object_threshold", "relation_threshold", "same_node_threshold", "anchor_threshold",
-                     "keyframe_threshold", "nms_iou", "min_extent_overlap", "support_share", "rival_overlap",
+                     "keyframe_threshold", "view_threshold", "nms_iou", "min_extent_overlap", "support_share", "rival_overlap",
                      "rival_area_ratio"):  # fmt: skip
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
@@ -272,7 +281,8 @@ def _coerce(key: str, value: Any, default: Any) -> Any:
 class FrameStep:
     """What :meth:`RoomGraphBuilder.add` did with one frame.
 
-    ``role`` is ``"blurry"``, ``"keyframe"``, ``"anchor"`` or ``"garbage"``;
+    ``role`` is ``"blurry"``, ``"keyframe"``, ``"anchor"``, ``"view"`` (a
+    garbage frame detected as a support view) or ``"garbage"``;
     ``detections`` the detections SDR kept and ``objects`` the local objects
     that entered the merge (0 unless the frame was processed).
     """
@@ -294,7 +304,8 @@ class RoomReport:
     ``detections_rejected`` the others by reason; ``objects_before_merge``
     the nodes the same-node test created (candidates before nodes were
     merged, rivals folded and unsupported nodes dropped); ``objects`` the
-    objects in the room's scene graph.
+    objects in the room's scene graph; ``support_views`` the garbage frames
+    detected as support views (``PerceptionParams.view_threshold``).
     """
 
     frames: int = 0
@@ -313,6 +324,7 @@ class RoomReport:
     relations_rejected: int = 0
     unsupported: int = 0
     rivals_folded: int = 0
+    support_views: int = 0
     abir: Mapping[str, Any] = field(default_factory=dict)
     skipped: Mapping[str, int] = field(default_factory=dict)
     seconds: Mapping[str, float] = field(default_factory=dict)
@@ -326,6 +338,11 @@ class RoomReport:
     def kge_kept(self) -> int:
         """Frames KGE kept for detection: keyframes and anchor frames."""
         return self.keyframes + self.anchor_frames
+
+    @property
+    def detected(self) -> int:
+        """Frames that went through detection: KGE's keyframes and anchors, and the support views."""
+        return self.kge_kept + self.support_views
 
     def as_dict(self) -> dict[str, Any]:
         """The report as JSON-ready values (``report.json``'s room entry)."""
@@ -425,7 +442,7 @@ class _Counters:
     """The running counters of a builder (a plain namespace, filled into :class:`RoomReport` at the end)."""
 
     def __init__(self) -> None:
-        self.frames = self.blurry = self.kept = self.relations_rejected = self.groups = 0
+        self.frames = self.blurry = self.kept = self.relations_rejected = self.groups = self.views = 0
         self.rejected: Counter = Counter()
         self.seconds: Counter = Counter()
 
@@ -494,6 +511,7 @@ class RoomGraphBuilder:
             word_similarity=word_similarity,
         )  # fmt: skip
         self.views: list[View] = []
+        self._last_detected: Frame | None = None
         self._n = _Counters()
         self._group_votes: list[tuple[int, str, int, float]] = []
         self._learned: list[tuple[int, str, int, float]] = []
@@ -539,8 +557,13 @@ class RoomGraphBuilder:
         if step.closed is not None:
             self._close_group()
         t = self._tick("kge", t)
+        role = step.role.value
         if step.role is FrameRole.GARBAGE:
-            return FrameStep(frame.index, step.role.value)
+            if not self._support_view(frame):
+                return FrameStep(frame.index, role)
+            role = "view"
+            n.views += 1
+        self._last_detected = frame
         dets = self.detector.detect(frame)
         t = self._tick("detect", t)
         dets, why = filter_detections(dets, score_threshold=p.object_threshold, ignore=self.ignore, nms_iou=p.nms_iou,
@@ -563,7 +586,15 @@ class RoomGraphBuilder:
             (mapping[i], pred, mapping[j], s) for i, pred, j, s in local.relations if mapping[i] != mapping[j]
         )
         self._tick("merge", t)
-        return FrameStep(frame.index, step.role.value, len(dets.detections), len(local.objects))
+        return FrameStep(frame.index, role, len(dets.detections), len(local.objects))
+
+    def _support_view(self, frame: Frame) -> bool:
+        """Whether garbage ``frame`` has moved far enough from the last detected frame to be a support view."""
+        last, t = self._last_detected, self.params.view_threshold
+        if last is None or t <= 0 or frame.depth is None:
+            return False
+        ov = kge_overlap(frame, last, n_points=self.params.overlap_points)
+        return bool(ov < t)  # nan (no depth to sample) is not a view
 
     def finish(self, stats: Mapping[str, int] | None = None) -> RoomResult:
         """Close the last keyframe group, fold rivals, drop unsupported nodes and compose the scene graph.
@@ -576,6 +607,9 @@ class RoomGraphBuilder:
         if self.kge.finish() is not None:
             self._close_group()
         t = time.perf_counter()
+        # Pieces of one object under one label (a mask split, a view that missed the node) pool their
+        # support first: each alone may hold too few of the frames that cover the place.
+        folded = g.resolve_overlaps(p.rival_overlap, p.rival_area_ratio, same_label=True)
         keys = sorted(g.nodes)
         nodes = [g.nodes[k] for k in keys]
         covering = covering_frames([nd.centre for nd in nodes], [nd.hi - nd.lo for nd in nodes], self.views)
@@ -585,8 +619,9 @@ class RoomGraphBuilder:
                              min_share=p.support_share):  # fmt: skip
                 g.drop(key)
                 unsupported += 1
-        # rivals are folded after the support test: two unsupported blobs on one spot must not add up to support
-        folded = g.resolve_overlaps(p.rival_overlap, p.rival_area_ratio)
+        # rivals of other labels are folded after the support test: a detector's blobs, whose labels are drawn
+        # at random, must not add up to support on a spot
+        folded += g.resolve_overlaps(p.rival_overlap, p.rival_area_ratio)
         t = self._tick("support", t)
         graph, ids = compose(g, self._learned, p, self.room_id, floor=0.0 if self.seq2out is not None else None)
         self._tick("relations", t)
@@ -611,6 +646,7 @@ class RoomGraphBuilder:
             relations_rejected=n.relations_rejected,
             unsupported=unsupported,
             rivals_folded=folded,
+            support_views=n.views,
             abir=abir,
             skipped={k: int(v) for k, v in stats.items() if k not in ("seen", "frames", "no_pose")},
             seconds=dict(n.seconds),

@@ -67,7 +67,7 @@ def apartment() -> House:
     f.add("bench", "room_2", 3.0, 2.75, (1.2, 0.45, 0.45))
     shoe = f.add("cabinet", "room_2", 6.0, 3.55, (1.0, 0.4, 0.9))
     f.add("vase", "room_2", 6.2, 3.55, (0.15, 0.15, 0.35), on=shoe)
-    f.add("plant", "room_2", 11.0, 2.75, (0.4, 0.4, 1.2))
+    f.add("plant", "room_2", 10.0, 2.65, (0.4, 0.4, 1.2))  # clear of door_6's way in
     f.add("lamp", "room_2", 0.4, 3.1, (0.3, 0.3, 1.7))
     # room_3 kitchen-diner: an island in the middle, a round of chairs at a table, appliances on the walls
     island = f.add("counter", "room_3", 13.2, 2.0, (1.8, 0.9, 0.9))
@@ -93,10 +93,12 @@ def apartment() -> House:
     f.add("laptop", "room_4", 0.45, 4.5, (0.3, 0.35, 0.03), on=desk)
     f.add("chair", "room_4", 1.05, 4.5, (0.45, 0.45, 0.9))
     # room_5 living room: a sofa facing a tv, an armchair, a coffee table with books, a bookshelf
-    f.add("sofa", "room_5", 6.5, 4.3, (2.0, 0.85, 0.8))
-    coffee = f.add("coffee_table", "room_5", 6.5, 5.3, (1.0, 0.55, 0.4))
-    f.add("book", "room_5", 6.3, 5.3, (0.22, 0.16, 0.05), on=coffee)
-    f.add("cup", "room_5", 6.8, 5.3, (0.08, 0.08, 0.1), on=coffee)
+    # the sofa stands west of door_5 (x 6.8-7.8 on the hallway wall): once it stood across it, and no
+    # robot could drive in
+    f.add("sofa", "room_5", 5.7, 4.3, (2.0, 0.85, 0.8))
+    coffee = f.add("coffee_table", "room_5", 5.9, 5.3, (1.0, 0.55, 0.4))
+    f.add("book", "room_5", 5.7, 5.3, (0.22, 0.16, 0.05), on=coffee)
+    f.add("cup", "room_5", 6.2, 5.3, (0.08, 0.08, 0.1), on=coffee)
     stand_2 = f.add("tv_stand", "room_5", 6.5, 6.75, (1.5, 0.4, 0.5))
     f.add("tv", "room_5", 6.5, 6.8, (1.2, 0.1, 0.7), on=stand_2)
     f.add("armchair", "room_5", 8.5, 5.6, (0.85, 0.85, 0.9))
@@ -107,5 +109,5 @@ def apartment() -> House:
     f.add("monitor", "room_6", 10.4, 6.75, (0.55, 0.15, 0.4), on=desk_2)
     f.add("chair", "room_6", 10.4, 6.0, (0.45, 0.45, 0.9))
     f.add("bookshelf", "room_6", 11.2, 4.6, (0.45, 1.2, 1.9))
-    f.add("chair", "room_6", 9.65, 4.4, (0.45, 0.45, 0.9))
+    f.add("chair", "room_6", 10.5, 4.25, (0.45, 0.45, 0.9))  # clear of door_4's way in
     return House(name="apartment", rooms=rooms, doors=doors, furniture=tuple(f.pieces))
