@@ -312,7 +312,8 @@ def speed_figures(root: Path, n_frames: int = 200, repeats: int = 3, size: tuple
         "decode_fps": n / best["decode"], "pipeline_fps": n / best["pipeline"],
         "ratio": best["decode"] / best["pipeline"],
         "decode_cpu_ms": 1000 * cpu["decode"] / n, "pipeline_cpu_ms": 1000 * cpu["pipeline"] / n,
-        "processed": report["keyframes"] + report["anchor_frames"], "objects": report["objects"],
+        "processed": report["keyframes"] + report["anchor_frames"] + report.get("support_views", 0),
+        "views": report.get("support_views", 0), "objects": report["objects"],
         "load": load,
     }
 
@@ -395,7 +396,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  decode only (pose, colour, depth)  {f['decode_fps']:6.1f} frames/s   cpu {f['decode_cpu_ms']:5.1f} ms/frame")
         print(f"  whole pipeline                     {f['pipeline_fps']:6.1f} frames/s   cpu {f['pipeline_cpu_ms']:5.1f} ms/frame"
               f"   ratio {f['ratio']:.2f} of decode-only (aim: 15 frames/s)")
-        print(f"  {f['processed']} frames went through detection; {f['objects']} objects")
+        print(f"  {f['processed']} frames went through detection ({f['views']} of them support views); "
+              f"{f['objects']} objects")
         return 0
     if args.keep is not None:
         root = args.keep

@@ -88,3 +88,14 @@ def _manual(room, batches, frame=CoordinateFrame.MAP):
     graph, ids = compose(builder.graph, [], builder.params, room)
     return RoomResult(room, graph, RoomReport(frame=frame, objects=len(graph.objects)), builder.graph, ids, [],
                       builder.params)  # fmt: skip
+
+
+def test_a_rival_reading_brought_in_from_another_room_is_folded_into_the_better_seen_node():
+    # room_2 saw its plant three times; room_1 read the same spot through the door as a vase, twice
+    r1 = _manual("room_1", [[_obj("table", (1.5, 2.0, 0.4)), _obj("vase", (5.02, 2.0, 0.5), 1)]] * 2)
+    r2 = _manual("room_2", [[_obj("plant", (5.0, 2.0, 0.5))]] * 3)
+    out = assign_objects({"room_1": r1, "room_2": r2}, _regions())
+    assert [o.label for o in out["room_2"].graph.objects] == ["plant"]
+    plant = next(iter(out["room_2"].nodes.nodes.values()))
+    assert plant.observations == 5 and set(plant.votes) == {"plant", "vase"}
+    assert out["room_2"].report.rivals_folded == 1 and out["room_1"].report.rivals_folded == 0

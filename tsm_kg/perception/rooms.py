@@ -20,6 +20,8 @@ regions into a lookup ``(x, y) -> room``:
 position, in the map frame) and moves it to the room that contains it,
 where it joins the node it is the same as by the same gates and same-node
 test (eqs. 22-28) or becomes a new node; objects in no room are dropped.
+A room that received objects then folds its rival nodes (one place read
+under two labels, from two recordings) as a room's own build does.
 Each room's scene graph is then composed again. Rooms whose positions are
 in their recording's own frame (no ``align.txt``) cannot be tested and are
 left as they are.
@@ -153,10 +155,16 @@ def assign_objects(results: Mapping[str, Any], regions: RoomRegions, *, make_gra
         moved_out[source][target] += 1
         moved_in[target] += 1
     for room_id, res in out.items():
+        folded = 0
+        if moved_in[room_id]:
+            # what two recordings read of one place under two labels (a plant here, a vase through the door)
+            # are rivals as within one recording; each passed the support test in its own room
+            folded = res.nodes.resolve_overlaps(res.params.rival_overlap, res.params.rival_area_ratio)
         graph, ids = compose(res.nodes, res.learned, res.params, room_id,
                              floor=0.0 if res.report.frame == CoordinateFrame.MAP else None)
         res.graph, res.ids = graph, ids
-        res.report = replace(res.report, objects=len(graph.objects), relations=len(graph.relations))
+        res.report = replace(res.report, objects=len(graph.objects), relations=len(graph.relations),
+                             rivals_folded=res.report.rivals_folded + folded)
         res.regions = {
             "regions_tested": res.report.frame == CoordinateFrame.MAP,
             "objects_moved_out": dict(sorted(moved_out.get(room_id, Counter()).items())),
