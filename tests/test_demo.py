@@ -61,8 +61,9 @@ def test_demo_builds_checks_and_answers(demo_build):
 def test_demo_figures_hold_issue_7_aims(demo_build):
     """Issue 7's held figures: objects P and R >= 0.9, ``on`` recall >= 0.7, split >= 0.9, every route exact.
 
-    Measured (exploration mode, 160x120 rooms / 128x96 video): objects
-    P 0.983 R 0.935, ``on`` P 1.000 R 0.737, split 319/319, routes 56/56.
+    Measured (exploration mode, 160x120 rooms / 128x96 video at 3 frames a
+    second): objects P 1.000 R 0.935, ``on`` P 1.000 R 0.789, split 637/637,
+    routes 56/56.
     """
     out, cache, _text = demo_build
     s = evaluate_dir(out, cache / "demo_house" / "truth.json",
