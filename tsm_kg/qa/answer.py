@@ -770,16 +770,10 @@ def answer_where(s: Session) -> Answer:
             return s.answer(text, _room_list(s, place.candidates))
         if place.status == "absent":
             return _place_failure(s, place)
-    m = s.thing(intent.object)
-    if not m.found:
-        if m.status == "unknown":
-            pm = s.purpose(intent.object)
-            if pm is not None:
-                return _purpose_rooms(s, pm, None)
-        return _object_failure(s, m)
-    assert m.label is not None
-    rows = [r for r in s.select("where", label=m.label) if m.rooms is None or _node_id(r["room"]) in m.rooms]
-    rooms = _room_list(s, (_node_id(r["room"]) for r in rows))
+    found = _rooms_holding(s, "where")
+    if isinstance(found, Answer):
+        return found
+    m, rows, rooms = found
     name = phrase.word(m.label)
     if not rooms:
         return s.answer(f"I know of no {name}{_in_rooms(s, m.rooms)} in this map.", rooms)
@@ -787,21 +781,35 @@ def answer_where(s: Session) -> Answer:
     return s.answer(f"{subject} {phrase.be(len(rows))} in {phrase.join([s.named(r['room']) for r in rooms])}.", rooms)
 
 
-def answer_rooms_with(s: Session) -> Answer:
-    intent = s.intent
-    if intent.purpose is not None:
-        return _purpose_answer(s)
-    assert intent.object is not None
-    m = s.thing(intent.object)
+def _rooms_holding(s: Session, query: str) -> Any:
+    """The object of the question and the rows of ``query`` (``where`` or ``rooms_with``) for its label.
+
+    Returns ``(match, rows, rooms)``, the rows kept to the rooms the words
+    named ("the kitchen table"), or the :class:`Answer` to give instead: the
+    rooms serving a purpose when the words name no object but a purpose
+    ("where can I sleep"), else why the object was not found.
+    """
+    assert s.intent.object is not None
+    m = s.thing(s.intent.object)
     if not m.found:
         if m.status == "unknown":
-            pm = s.purpose(intent.object)
+            pm = s.purpose(s.intent.object)
             if pm is not None:
                 return _purpose_rooms(s, pm, None)
         return _object_failure(s, m)
     assert m.label is not None
-    rows = [r for r in s.select("rooms_with", label=m.label) if m.rooms is None or _node_id(r["room"]) in m.rooms]
-    rooms = _room_list(s, (_node_id(r["room"]) for r in rows))
+    rows = [r for r in s.select(query, label=m.label) if m.rooms is None or _node_id(r["room"]) in m.rooms]
+    return m, rows, _room_list(s, (_node_id(r["room"]) for r in rows))
+
+
+def answer_rooms_with(s: Session) -> Answer:
+    intent = s.intent
+    if intent.purpose is not None:
+        return _purpose_answer(s)
+    found = _rooms_holding(s, "rooms_with")
+    if isinstance(found, Answer):
+        return found
+    m, _rows, rooms = found
     name = phrase.word(m.label)
     if not rooms:
         return s.answer(f"No room has a {name}.", rooms)
